@@ -1,0 +1,32 @@
+# Quick start: `make demo` (main job) and `make test`. Both create .venv if missing.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: demo test lint bench table2 clean
+
+$(STAMP): setup.py package.xml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e ".[ros,test]"
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/python -m taxi_planner.ros.demo --route reference
+
+test: $(STAMP)
+	$(BIN)/ruff check taxi_planner test benchmarks scripts
+	$(BIN)/python -m pytest -q test
+
+lint: $(STAMP)
+	$(BIN)/ruff check taxi_planner test benchmarks scripts
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/bench_plan.py
+
+table2: $(STAMP)
+	$(BIN)/python -m taxi_planner.cli table2
+
+clean:
+	rm -rf $(VENV) build install log *.egg-info

@@ -1,0 +1,41 @@
+# taxi_planner parameters in ROS 2 params-file form (ros2 run taxi_planner planner --ros-args
+# --params-file config/taxi_planner.yaml). taxi-plan --config reads the same file.
+# Units and sources: README, "Parameters". These are the built-in defaults.
+taxi_planner:
+  ros__parameters:
+    aircraft:
+      mass: 67250.0                    # kg, Table I
+      yaw_inertia: 3750000.0           # kg m^2, Table I
+      half_track: 3.795                # m, a, Table I
+      main_gear_x: 2.51                # m, b_h, Table I
+      nose_gear_x: 10.19               # m, b_f, Table I
+      wheel_radius: 0.58               # m, A320 46x17R20
+      rolling_coefficient: 0.01253     # -, calibrated (Table II, T)
+      friction_coefficient: 0.5        # -, paper Sec. IV
+      nose_cornering_stiffness: 149000.0   # N/rad, Table I
+      main_cornering_stiffness: 616000.0   # N/rad per gear, Table I
+      nose_force_max: 3298.6           # N, Table I
+      gravity: 9.81                    # m/s^2
+    motor:
+      torque_max: 12000.0              # N m per motor
+      power_max: 120000.0              # W per motor
+      power_slope: 36.63               # N m s^2/m^2, k_P of eq. (28)
+      power_knee: 33.64                # m^2/s^2, b_P of eq. (28)
+      heat_coefficient: 7.5e-09        # K/(N^2 m^2 s), k_h of eq. (13)
+      cooling_coefficient: 0.0016666666666666668  # 1/s, k_c of eq. (13)
+      ambient_temperature: 15.0        # degC
+      temperature_max: 150.0           # degC
+    apu:
+      idle_fuel_flow: 0.02             # kg/s, Table I
+      fuel_per_watt: 6.95e-08          # kg/(s W), Table I
+    planner:
+      epsilon: 0.0                     # 0 = fuel, 1 = time, eq. (33)
+      heat_limit: null                 # N^2 m^2 s per motor, eq. (29); null = none
+      start_speed: 0.1                 # m/s
+      end_speed: 0.1                   # m/s
+      ds_straight: 20.0                # m
+      ds_curve: 2.0                    # m
+      curve_radius: 5000.0             # m, below this a point is "curve"
+      speed_limit_straight: 15.43      # m/s (30 kt)
+      lateral_acceleration_max: 1.0    # m/s^2
+      cornering_model: paper

@@ -1,0 +1,1 @@
+"""taxi_planner: convex optimal path following for electric aircraft taxi systems."""

@@ -1,0 +1,89 @@
+"""Why a route is infeasible: where along it, and which limit.
+
+A point is steadily flyable if some speed up to its limit satisfies every actuator bound
+with a = 0. The point whose best speed still violates a bound most is reported, with the
+effort needed there. Routes that pass that test fail on dynamics or the heat budget.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .geometry import Grid
+from .model import EffortMap, heat_integral, interval_times
+from .optimize import solve
+from .params import Params
+
+N_SPEEDS = 200
+
+
+def steady_violations(grid: Grid, effort: EffortMap, params: Params, b: np.ndarray):
+    """Normalised violations (>0 is violated) for torque, power line, nose force.
+
+    b has shape (n_points, n_speeds); returns an array (3, n_points, n_speeds) and the
+    efforts (n_points, n_speeds, 3) at a = 0.
+    """
+    mo, ac = params.motor, params.aircraft
+    eff = effort.B[:, None, :] * b[..., None] + effort.C[:, None, :]
+    torque = np.maximum(np.abs(eff[..., 0]), np.abs(eff[..., 1]))
+    line = mo.torque_max - mo.power_slope * (b - mo.power_knee)
+    viol = np.stack([torque / mo.torque_max - 1, (torque - line) / mo.torque_max,
+                     np.abs(eff[..., 2]) / ac.nose_force_max - 1])
+    return viol, eff
+
+
+def steady_infeasibility(grid: Grid, effort: EffortMap, params: Params) -> str | None:
+    """A one-line diagnosis if some point cannot be held at any steady speed, else None."""
+    mo, ac = params.motor, params.aircraft
+    frac = np.linspace(0.0, 1.0, N_SPEEDS)
+    v = 0.05 + (grid.speed_limit[:, None] - 0.05) * frac[None, :]
+    b = v**2
+    viol, eff = steady_violations(grid, effort, params, b)
+    worst_over_limits = viol.max(axis=0)
+    best = worst_over_limits.argmin(axis=1)
+    rows = np.arange(grid.n_points)
+    margin = worst_over_limits[rows, best]
+    if margin.max() <= 1e-9:
+        return None
+    i = int(margin.argmax())
+    j = int(best[i])
+    which = int(viol[:, i, j].argmax())
+    kappa = grid.curvature[i]
+    place = (f"turn at s = {grid.s[i]:,.0f} m (R = {1 / abs(kappa):,.0f} m)" if kappa != 0
+             else f"straight at s = {grid.s[i]:,.0f} m")
+    at_limit = j == N_SPEEDS - 1
+    speed = (f"at the {v[i, j]:.1f} m/s limit" if at_limit
+             else f"at its best speed {v[i, j]:.1f} m/s")
+    if which == 2:
+        need = abs(eff[i, j, 2])
+        return (f"{place} needs nose-gear force {need / 1e3:.1f} kN > "
+                f"{ac.nose_force_max / 1e3:.1f} kN {speed}")
+    torque = max(abs(eff[i, j, 0]), abs(eff[i, j, 1]))
+    if which == 0:
+        return (f"{place} needs motor torque {torque / 1e3:.1f} kN m > "
+                f"{mo.torque_max / 1e3:.1f} kN m {speed}")
+    line = mo.torque_max - mo.power_slope * (b[i, j] - mo.power_knee)
+    return (f"{place} needs motor torque {torque / 1e3:.1f} kN m > power limit "
+            f"{line / 1e3:.1f} kN m {speed}")
+
+
+def diagnose_infeasible(grid: Grid, effort: EffortMap, params: Params, status: str) -> str:
+    """The reason a solve failed, as one line."""
+    steady = steady_infeasibility(grid, effort, params)
+    if steady:
+        return f"infeasible: {steady}"
+    pl = params.planner
+    if pl.heat_limit is not None:
+        free = solve(grid, effort, params, pl.epsilon, None)
+        if free.status == "optimal":
+            return (f"infeasible: the route cannot be driven within planner.heat_limit = "
+                    f"{pl.heat_limit:.4g} N^2 m^2 s per motor (without the limit the plan "
+                    f"uses {_plan_heat(grid, free):.4g})")
+    return (f"infeasible (solver status {status}): every point can be held at a steady speed, "
+            f"but no speed profile links them within the torque and power limits from "
+            f"{pl.start_speed} m/s to {pl.end_speed} m/s")
+
+
+def _plan_heat(grid: Grid, sol) -> float:
+    dt = interval_times(grid.s, np.sqrt(np.maximum(sol.b, 0)))
+    return max(heat_integral(sol.torque_l, dt), heat_integral(sol.torque_r, dt))

@@ -1,0 +1,177 @@
+"""The planner's vehicle model along a path (Sec. II-III of the paper).
+
+Everything is a function of the path coordinate s. The speed enters only through
+b = v^2 and a = dv/dt = b'/2 (eqs. 17-18). For a sideslip beta(s) fixed in advance
+(beta = 0 is the paper's model) the actuator efforts (T_l, T_r, F_yf) are affine in
+(a, b) at each point (model notes 2 and 4). SI units throughout.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .params import Aircraft, Apu, Motor
+
+
+@dataclass(frozen=True)
+class Sideslip:
+    """A prescribed sideslip beta(s) in rad with its derivatives in 1/m and 1/m^2."""
+
+    beta: np.ndarray
+    dbeta: np.ndarray
+    ddbeta: np.ndarray
+
+    @classmethod
+    def zero(cls, n: int) -> Sideslip:
+        z = np.zeros(n)
+        return cls(z, z, z)
+
+
+def body_turn_rate(curvature: np.ndarray, slip: Sideslip) -> np.ndarray:
+    """Yaw rate per unit speed, r / v = kappa - beta' in 1/m."""
+    return curvature - slip.dbeta
+
+
+def main_gear_slip(curvature: np.ndarray, slip: Sideslip, ac: Aircraft):
+    """Slip angles (alpha_l, alpha_r) in rad, eq. (5) with its leading minus (notes 1).
+
+    With v_x = v cos(beta), v_y = v sin(beta), r = (kappa - beta') v the speed cancels.
+    The left gear sits at +a (inside of a left turn).
+    """
+    rho = body_turn_rate(curvature, slip)
+    num = np.sin(slip.beta) - ac.main_gear_x * rho
+    den_l = np.cos(slip.beta) - ac.half_track * rho
+    den_r = np.cos(slip.beta) + ac.half_track * rho
+    return -np.arctan(num / den_l), -np.arctan(num / den_r)
+
+
+def main_gear_forces(curvature: np.ndarray, slip: Sideslip, ac: Aircraft):
+    """Lateral forces (F_yl, F_yr) in N: linear tyres saturating at F_yi,max, eq. (6)."""
+    alpha_l, alpha_r = main_gear_slip(curvature, slip, ac)
+    cap = ac.main_force_max
+    c = ac.main_cornering_stiffness
+    return np.clip(c * alpha_l, -cap, cap), np.clip(c * alpha_r, -cap, cap)
+
+
+def nose_kinematic_angle(curvature: np.ndarray, slip: Sideslip, ac: Aircraft) -> np.ndarray:
+    """atan((v_y + b_f r) / v_x) in rad: the steering angle at zero nose-tyre slip, eq. (4)."""
+    rho = body_turn_rate(curvature, slip)
+    return np.arctan((np.sin(slip.beta) + ac.nose_gear_x * rho) / np.cos(slip.beta))
+
+
+@dataclass(frozen=True)
+class EffortMap:
+    """efforts = A * a + B * b + C per point; columns are (T_l [N m], T_r [N m], F_yf [N])."""
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+
+    def efforts(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return self.A * a[:, None] + self.B * b[:, None] + self.C
+
+
+def effort_map(curvature: np.ndarray, curvature_rate: np.ndarray, slip: Sideslip,
+               ac: Aircraft) -> EffortMap:
+    """Solve eqs. (23)-(25) for (T_l, T_r, F_yf) as affine functions of (a, b).
+
+    Body-axis CG acceleration for a prescribed beta (model notes 4):
+      a_x = a cos(beta) - kappa b sin(beta),  a_y = a sin(beta) + kappa b cos(beta),
+      yaw acceleration = (kappa' - beta'') b + (kappa - beta') a.
+    """
+    n = curvature.size
+    cb, sb = np.cos(slip.beta), np.sin(slip.beta)
+    f_main = sum(main_gear_forces(curvature, slip, ac))
+    m, rr, aw = ac.mass, ac.wheel_radius, ac.half_track
+    one, zero = np.ones(n), np.zeros(n)
+    # eq. (23): T_l + T_r = R_R (m a_x + F_r)
+    sum_a, sum_b = rr * m * cb * one, -rr * m * curvature * sb
+    sum_c = rr * ac.rolling_resistance * one
+    # eq. (24): F_yf = m a_y - (F_yl + F_yr)
+    f_a, f_b, f_c = m * sb * one, m * curvature * cb, -f_main
+    # eq. (25): T_r - T_l = (R_R / a) [J_z yaw_acc - b_f F_yf + b_h (F_yl + F_yr)]
+    k = rr / aw
+    yaw_a, yaw_b = ac.yaw_inertia * body_turn_rate(curvature, slip), \
+        ac.yaw_inertia * (curvature_rate - slip.ddbeta)
+    d_a = k * (yaw_a - ac.nose_gear_x * f_a)
+    d_b = k * (yaw_b - ac.nose_gear_x * f_b)
+    d_c = k * (-ac.nose_gear_x * f_c + ac.main_gear_x * f_main) + zero
+
+    def split(s, d, f):
+        return np.column_stack([0.5 * (s - d), 0.5 * (s + d), f])
+
+    return EffortMap(split(sum_a, d_a, f_a), split(sum_b, d_b, f_b), split(sum_c, d_c, f_c))
+
+
+def dynamics_residuals(a, b, torque_l, torque_r, nose_force, curvature, curvature_rate,
+                       slip: Sideslip, ac: Aircraft) -> np.ndarray:
+    """Residuals of eqs. (23), (24) in N and (25) in N m, recomputed from the arrays."""
+    cb, sb = np.cos(slip.beta), np.sin(slip.beta)
+    f_l, f_r = main_gear_forces(curvature, slip, ac)
+    ax = a * cb - curvature * b * sb
+    ay = a * sb + curvature * b * cb
+    yaw_acc = (curvature_rate - slip.ddbeta) * b + body_turn_rate(curvature, slip) * a
+    r23 = ac.mass * ax - ((torque_l + torque_r) / ac.wheel_radius - ac.rolling_resistance)
+    r24 = ac.mass * ay - (nose_force + f_l + f_r)
+    r25 = ac.yaw_inertia * yaw_acc - (ac.nose_gear_x * nose_force
+                                      + ac.half_track * (torque_r - torque_l) / ac.wheel_radius
+                                      - ac.main_gear_x * (f_l + f_r))
+    return np.stack([r23, r24, r25])
+
+
+def steering_angle(nose_force: np.ndarray, curvature: np.ndarray, slip: Sideslip,
+                   ac: Aircraft) -> np.ndarray:
+    """Steering angle delta in rad from the nose lateral force, inverting eq. (4).
+
+    F_yf = F_cf cos(delta) with a linear nose tyre F_cf = c_f alpha_f, so
+    delta = phi + F_yf / (c_f cos(delta)); solved by fixed-point iteration.
+    """
+    phi = nose_kinematic_angle(curvature, slip, ac)
+    delta = phi + nose_force / ac.nose_cornering_stiffness
+    for _ in range(50):
+        new = phi + nose_force / (ac.nose_cornering_stiffness * np.cos(delta))
+        if np.max(np.abs(new - delta), initial=0.0) < 1e-12:
+            return new
+        delta = new
+    return delta
+
+
+def motor_power(torque: np.ndarray, v: np.ndarray, ac: Aircraft) -> np.ndarray:
+    """Mechanical motor power T omega in W with omega = v / R_R, eq. (26)."""
+    return torque * v / ac.wheel_radius
+
+
+def fuel_flow(torque_l, torque_r, v, ac: Aircraft, apu: Apu) -> np.ndarray:
+    """APU fuel flow in kg/s, eq. (14); braking power is dissipated, not stored."""
+    drive = (np.maximum(motor_power(torque_l, v, ac), 0)
+             + np.maximum(motor_power(torque_r, v, ac), 0))
+    return apu.idle_fuel_flow + apu.fuel_per_watt * drive
+
+
+def interval_times(s: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Time per interval in s, 2 ds / (v_i + v_{i+1}): exact for constant acceleration."""
+    return 2.0 * np.diff(s) / (v[:-1] + v[1:])
+
+
+def heat_integral(torque: np.ndarray, dt: np.ndarray) -> float:
+    """Heating energy integral of T^2 dt in N^2 m^2 s, eq. (29), trapezoidal in time."""
+    t2 = torque * torque
+    return float(np.sum(dt * 0.5 * (t2[:-1] + t2[1:])))
+
+
+def temperature(torque: np.ndarray, dt: np.ndarray, motor: Motor) -> np.ndarray:
+    """Critical-point temperature in degC along the plan: eq. (13) solved exactly per
+    interval with the interval's mean T^2, starting from ambient."""
+    q = 0.5 * (torque[:-1] ** 2 + torque[1:] ** 2)
+    decay = np.exp(-motor.cooling_coefficient * dt)
+    gain = np.where(motor.cooling_coefficient > 0,
+                    (1 - decay) / np.maximum(motor.cooling_coefficient, 1e-300), dt)
+    theta = np.empty(torque.size)
+    theta[0] = motor.ambient_temperature
+    for i in range(dt.size):
+        theta[i + 1] = (motor.ambient_temperature
+                        + (theta[i] - motor.ambient_temperature) * decay[i]
+                        + motor.heat_coefficient * q[i] * gain[i])
+    return theta

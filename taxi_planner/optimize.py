@@ -1,0 +1,132 @@
+"""The convex optimal path-following problem, eq. (33), solved with cvxpy and Clarabel.
+
+Discretisation (model notes 5): trapezoidal collocation with the dynamics at grid nodes,
+b[i+1] - b[i] = ds[i] (a[i] + a[i+1]), and the travel time
+T = sum 2 ds / (sqrt b[i] + sqrt b[i+1]), exact for constant acceleration per interval.
+Every variable is scaled to order 1 (model notes 6): b by v_ref^2, torques by T_max,
+the nose force by F_yf,max, sqrt(b) by v_ref.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import cvxpy as cp
+import numpy as np
+
+from .geometry import Grid
+from .model import EffortMap
+from .params import Params
+
+VERBOSE = False
+# Clarabel's 1e-8 defaults sit at the edge of double precision for this problem: the
+# residuals reach 1e-11, then the duality gap stalls between 1e-8 and 1e-6 on round-off.
+# A 1e-6 relative gap is met reliably; every answer is verified independently anyway.
+SOLVER_OPTS = dict(tol_gap_abs=1e-6, tol_gap_rel=1e-6, tol_feas=1e-7)
+
+
+@dataclass(frozen=True)
+class Solution:
+    """Raw optimiser output in SI units, one entry per grid point."""
+
+    status: str
+    b: np.ndarray  # m^2/s^2
+    a: np.ndarray  # m/s^2
+    torque_l: np.ndarray  # N m
+    torque_r: np.ndarray  # N m
+    nose_force: np.ndarray  # N
+    travel_time: float  # s, from the solver's epigraph variables
+    drive_fuel: float  # kg, from the solver's epigraph variables
+    heat: tuple[float, float]  # N^2 m^2 s, solver's (left, right); nan if not modelled
+    solve_time: float  # s, Clarabel's own time
+    setup_time: float  # s, building and compiling the problem
+
+
+def _rotated_soc(x: cp.Expression, y: cp.Expression, *z: cp.Expression) -> cp.Constraint:
+    """Elementwise sum(z_k^2) <= x * y with x, y >= 0, as ||(2 z, x - y)|| <= x + y."""
+    return cp.SOC(x + y, cp.vstack([2 * zk for zk in z] + [x - y]), axis=0)
+
+
+def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
+          heat_limit: float | None) -> Solution:
+    """Solve eq. (33) on the grid with objective eps*C_T + (1-eps)*C_F."""
+    t0 = time.perf_counter()
+    ac, mo, apu, pl = params.aircraft, params.motor, params.apu, params.planner
+    n, ds = grid.n_points, grid.ds
+    v_ref = float(np.max(grid.speed_limit))
+    b_ref, t_ref, f_ref = v_ref**2, mo.torque_max, ac.nose_force_max
+
+    bt = cp.Variable(n, name="b")  # b / v_ref^2
+    a = cp.Variable(n, name="a")  # m/s^2
+    tl, tr = cp.Variable(n, name="T_l"), cp.Variable(n, name="T_r")  # T / T_max
+    f = cp.Variable(n, name="F_yf")  # F_yf / F_yf,max
+    c = cp.Variable(n, name="sqrt_b")  # c <= sqrt(b) / v_ref
+    d = cp.Variable(n - 1, name="inv_speed")  # d >= v_ref / (sqrt b_i + sqrt b_i+1)
+    b = b_ref * bt
+
+    def affine(col: int) -> cp.Expression:
+        return (cp.multiply(effort.A[:, col], a) + cp.multiply(effort.B[:, col], b)
+                + effort.C[:, col])
+
+    cons = [
+        # eqs. (23)-(25) through the effort map, each row scaled by its effort's bound
+        tl == affine(0) / t_ref,
+        tr == affine(1) / t_ref,
+        f == affine(2) / f_ref,
+        # eq. (18), trapezoidal: b[i+1] - b[i] = ds (a[i] + a[i+1]), row scaled by 1/sqrt(ds)
+        cp.multiply(b_ref / np.sqrt(ds), bt[1:] - bt[:-1])
+        == cp.multiply(np.sqrt(ds), a[1:] + a[:-1]),
+        # eq. (34) speed limits and the boundary speeds
+        bt <= grid.speed_limit**2 / b_ref,
+        bt[0] == pl.start_speed**2 / b_ref,
+        bt[-1] == pl.end_speed**2 / b_ref,
+        # eq. (11) torque bounds and the nose-gear bound
+        cp.abs(tl) <= 1, cp.abs(tr) <= 1, cp.abs(f) <= 1,
+        # eq. (30) epigraphs: c^2 <= b, d (c_i + c_i+1) >= 1
+        _rotated_soc(bt, np.ones(n), c),
+        _rotated_soc(d, c[:-1] + c[1:], np.ones(n - 1)),
+    ]
+    # eq. (28) power line, applied to driving and braking as in (33)
+    power_line = 1 - mo.power_slope * (b - mo.power_knee) / t_ref
+    cons += [cp.abs(tl) <= power_line, cp.abs(tr) <= power_line]
+
+    travel_time = 2 * (ds @ d) / v_ref  # eq. (30)
+    fuel_terms = epsilon < 1
+    drive_fuel = cp.Constant(0.0)
+    if fuel_terms:
+        pos_l, pos_r = cp.Variable(n, nonneg=True), cp.Variable(n, nonneg=True)
+        cons += [pos_l >= tl, pos_r >= tr]
+        w = np.concatenate([[0.0], ds]) / 2 + np.concatenate([ds, [0.0]]) / 2  # trapezoid weights
+        # eq. (32): c_1 / R_R * integral of (T_l^+ + T_r^+) ds
+        drive_fuel = apu.fuel_per_watt * t_ref / ac.wheel_radius * (w @ (pos_l + pos_r))
+    heat_vars = None
+    if heat_limit is not None:
+        # eq. (29) discretised like the time: per interval dt * mean(T^2)
+        # = ds (T_i^2 + T_i+1^2) / (sqrt b_i + sqrt b_i+1); g * (c_i + c_i+1) >= T_i^2 + T_i+1^2
+        heat_vars = []
+        heat_scale = t_ref**2 / v_ref
+        for tt in (tl, tr):
+            g = cp.Variable(n - 1)
+            cons.append(_rotated_soc(g, c[:-1] + c[1:], tt[:-1], tt[1:]))
+            heat_vars.append(heat_scale * (ds @ g))
+            cons.append((heat_scale / heat_limit) * (ds @ g) <= 1)  # row scaled to order 1
+    fuel = apu.idle_fuel_flow * travel_time + drive_fuel  # eq. (32)
+    objective = epsilon * travel_time + (1 - epsilon) * fuel  # eq. (33)
+    t_nominal = float(grid.s[-1] / v_ref)  # objective scale: the cost of a plan at v_ref
+    cost_scale = (epsilon + (1 - epsilon) * apu.idle_fuel_flow) * t_nominal
+    problem = cp.Problem(cp.Minimize(objective / cost_scale), cons)
+    problem.solve(solver=cp.CLARABEL, verbose=VERBOSE, **SOLVER_OPTS)
+    stats = problem.solver_stats
+    setup = time.perf_counter() - t0 - float(stats.solve_time or 0.0)
+    status = problem.status
+    if status not in (cp.OPTIMAL,):
+        nan = np.full(n, np.nan)
+        return Solution(status, nan, nan, nan, nan, nan, np.nan, np.nan, (np.nan, np.nan),
+                        float(stats.solve_time or 0.0), setup)
+    heat = (tuple(float(h.value) for h in heat_vars) if heat_vars else (np.nan, np.nan))
+    return Solution(
+        status=status, b=b.value, a=a.value, torque_l=t_ref * tl.value,
+        torque_r=t_ref * tr.value, nose_force=f_ref * f.value,
+        travel_time=float(travel_time.value), drive_fuel=float(drive_fuel.value), heat=heat,
+        solve_time=float(stats.solve_time or 0.0), setup_time=setup)

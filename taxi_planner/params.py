@@ -1,0 +1,245 @@
+"""Model and planner parameters: Table I of the paper plus every value it leaves out.
+
+Each field carries metadata: unit, allowed range, description and source. The same
+metadata drives validation here and the ROS parameter descriptors in the node.
+Key names are a contract: the YAML file, the ROS parameters and the plan JSON use them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .errors import InputError
+
+NODE_NAME = "taxi_planner"
+CORNERING_MODELS = ("paper",)
+
+
+def _p(default, unit, lo, hi, doc, source, *, lo_open=False, nullable=False, choices=None):
+    """A parameter field with its unit, range [lo, hi] (lo open if lo_open) and source."""
+    meta = dict(unit=unit, lo=lo, hi=hi, lo_open=lo_open, doc=doc, source=source,
+                nullable=nullable, choices=choices)
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class Aircraft:
+    """Chassis and tyre parameters (Table I of the paper unless the source says otherwise)."""
+
+    mass: float = _p(67250.0, "kg", 0.0, 1e6, "aircraft mass m", "Table I", lo_open=True)
+    yaw_inertia: float = _p(3.75e6, "kg m^2", 0.0, 1e9, "yaw moment of inertia J_z",
+                            "Table I", lo_open=True)
+    half_track: float = _p(3.795, "m", 0.0, 20.0, "main gear y-distance a (half track)",
+                           "Table I", lo_open=True)
+    main_gear_x: float = _p(2.51, "m", 0.0, 30.0, "main gear x-distance behind the CG b_h",
+                            "Table I", lo_open=True)
+    nose_gear_x: float = _p(10.19, "m", 0.0, 60.0, "nose gear x-distance ahead of the CG b_f",
+                            "Table I", lo_open=True)
+    wheel_radius: float = _p(0.58, "m", 0.0, 2.0, "main wheel effective radius R_R",
+                             "A320 main tyre 46x17R20 (model notes 8)", lo_open=True)
+    rolling_coefficient: float = _p(0.01253, "1", 0.0, 0.1, "rolling friction coefficient mu_R",
+                                    "calibrated to Table II, within 0.008-0.02 (notes 8)")
+    friction_coefficient: float = _p(0.5, "1", 0.0, 2.0, "tyre friction coefficient mu at "
+                                     "saturation", "paper, Sec. IV", lo_open=True)
+    nose_cornering_stiffness: float = _p(1.49e5, "N/rad", 0.0, 1e8, "nose gear cornering "
+                                         "stiffness c_f", "Table I", lo_open=True)
+    main_cornering_stiffness: float = _p(6.16e5, "N/rad", 0.0, 1e8, "main gear cornering "
+                                         "stiffness c_r (per gear)", "Table I", lo_open=True)
+    nose_force_max: float = _p(3298.6, "N", 0.0, 1e6, "nose gear lateral force bound F_yf,max",
+                               "Table I", lo_open=True)
+    gravity: float = _p(9.81, "m/s^2", 0.0, 30.0, "gravity acceleration g", "standard",
+                        lo_open=True)
+
+    @property
+    def rolling_resistance(self) -> float:
+        """F_r = mu_R m g in N (Sec. II)."""
+        return self.rolling_coefficient * self.mass * self.gravity
+
+    @property
+    def main_force_max(self) -> float:
+        """Saturation force of one main gear in N (Sec. IV, weight share times mu m g)."""
+        share = 0.5 * self.nose_gear_x / (self.nose_gear_x + self.main_gear_x)
+        return share * self.friction_coefficient * self.mass * self.gravity
+
+
+@dataclass(frozen=True)
+class Motor:
+    """One main-gear motor. The paper gives no values; sources say how each was chosen."""
+
+    torque_max: float = _p(12000.0, "N m", 0.0, 1e6, "torque bound T_max, eq. (11)",
+                           "assumed: 0.48 m/s^2 at 67 t from two motors", lo_open=True)
+    power_max: float = _p(120e3, "W", 0.0, 1e7, "power bound P_max, eq. (12)",
+                          "assumed: within published e-taxi motor ratings", lo_open=True)
+    power_slope: float = _p(36.63, "N m s^2/m^2", 0.0, 1e6, "slope k_P of the power line, "
+                            "eq. (28)", "secant from (b_P, T_max) to 15.43 m/s at P_max")
+    power_knee: float = _p(33.64, "m^2/s^2", 0.0, 1e4, "knee b_P of the power line, eq. (28)",
+                           "(P_max R_R / T_max)^2, where the power limit starts")
+    heat_coefficient: float = _p(7.5e-9, "K/(N^2 m^2 s)", 0.0, 1.0, "heating coefficient k_h, "
+                                 "eq. (13)", "assumed: about 100 K rise on a time-optimal taxi")
+    cooling_coefficient: float = _p(1.0 / 600.0, "1/s", 0.0, 10.0, "cooling coefficient k_c, "
+                                    "eq. (13)", "assumed: 10 min thermal time constant")
+    ambient_temperature: float = _p(15.0, "degC", -80.0, 80.0, "ambient temperature theta_amb",
+                                    "ISA sea level")
+    temperature_max: float = _p(150.0, "degC", -80.0, 400.0, "critical-point temperature limit",
+                                "assumed: class H insulation with margin")
+
+
+@dataclass(frozen=True)
+class Apu:
+    """APU fuel model, eq. (14)."""
+
+    idle_fuel_flow: float = _p(0.02, "kg/s", 0.0, 10.0, "idle fuel flow c_0", "Table I")
+    fuel_per_watt: float = _p(6.95e-8, "kg/(s W)", 0.0, 1e-3, "fuel flow per watt c_1",
+                              "Table I")
+
+
+@dataclass(frozen=True)
+class Planner:
+    """Objective, boundary conditions, grid and speed limits."""
+
+    epsilon: float = _p(0.0, "1", 0.0, 1.0, "objective weight: eps*C_T + (1-eps)*C_F, eq. (33)",
+                        "paper, Table II")
+    heat_limit: float | None = _p(None, "N^2 m^2 s", 0.0, math.inf, "heat budget E_h,max per "
+                                  "motor, eq. (29); null for none", "Table II calibration",
+                                  lo_open=True, nullable=True)
+    start_speed: float = _p(0.1, "m/s", 0.0, 100.0, "speed at the first grid point",
+                            "paper, Sec. IV", lo_open=True)
+    end_speed: float = _p(0.1, "m/s", 0.0, 100.0, "speed at the last grid point",
+                          "paper, Sec. IV", lo_open=True)
+    ds_straight: float = _p(20.0, "m", 0.0, 1000.0, "grid spacing on straights",
+                            "paper, Sec. IV", lo_open=True)
+    ds_curve: float = _p(2.0, "m", 0.0, 1000.0, "grid spacing in curves", "paper, Sec. IV",
+                         lo_open=True)
+    curve_radius: float = _p(5000.0, "m", 0.0, math.inf, "radius below which a point counts as "
+                             "curve (ds_curve spacing)", "chosen", lo_open=True)
+    speed_limit_straight: float = _p(15.43, "m/s", 0.0, 100.0, "speed limit on straights",
+                                     "30 kt, A320 practice (notes 8)", lo_open=True)
+    lateral_acceleration_max: float = _p(1.0, "m/s^2", 0.0, 20.0, "lateral acceleration limit: "
+                                         "v <= sqrt(a_lat/|kappa|)", "chosen: 0.1 g comfort",
+                                         lo_open=True)
+    cornering_model: str = _p("paper", "", None, None, "cornering model", "paper, or "
+                              "model notes 4", choices=CORNERING_MODELS)
+
+
+SECTIONS: dict[str, type] = {"aircraft": Aircraft, "motor": Motor, "apu": Apu,
+                             "planner": Planner}
+
+
+@dataclass(frozen=True)
+class Params:
+    """All parameters, nested as in config/taxi_planner.yaml."""
+
+    aircraft: Aircraft = field(default_factory=Aircraft)
+    motor: Motor = field(default_factory=Motor)
+    apu: Apu = field(default_factory=Apu)
+    planner: Planner = field(default_factory=Planner)
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        """Nested plain dict, exactly as in the YAML."""
+        return {name: dataclasses.asdict(getattr(self, name)) for name in SECTIONS}
+
+    def replace(self, section: str, **values) -> Params:
+        """A copy with some values of one section replaced and validated."""
+        new = dataclasses.replace(getattr(self, section), **values)
+        for key, value in values.items():
+            check_value(section, key, value)
+        return dataclasses.replace(self, **{section: new})
+
+
+def field_meta(section: str, key: str) -> dict[str, Any]:
+    """Metadata (unit, lo, hi, doc, source, ...) of one parameter."""
+    for f in dataclasses.fields(SECTIONS[section]):
+        if f.name == key:
+            return dict(f.metadata)
+    raise KeyError(f"{section}.{key}")
+
+
+def check_value(section: str, key: str, value: Any, where: str = "") -> None:
+    """Raise InputError naming the key if value is outside its physical range."""
+    name = f"{where}{section}.{key}"
+    try:
+        meta = field_meta(section, key)
+    except KeyError:
+        raise InputError(f"unknown parameter {name}") from None
+    if meta["choices"] is not None:
+        if value not in meta["choices"]:
+            raise InputError(f"{name} = {value!r} is not one of {', '.join(meta['choices'])}")
+        return
+    if value is None and meta["nullable"]:
+        return
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InputError(f"{name} = {value!r} is not a number")
+    if not math.isfinite(value) and not (value == math.inf and meta["hi"] == math.inf):
+        raise InputError(f"{name} = {value} is not finite")
+    lo, hi = meta["lo"], meta["hi"]
+    below = value <= lo if meta["lo_open"] else value < lo
+    if below or value > hi:
+        bracket = "(" if meta["lo_open"] else "["
+        raise InputError(f"{name} = {value} is outside {bracket}{lo:g}, {hi:g}] {meta['unit']}")
+
+
+def params_from_dict(data: dict[str, Any], where: str = "") -> Params:
+    """Build Params from a nested dict (missing keys keep their defaults); validate all."""
+    if not isinstance(data, dict):
+        raise InputError(f"{where}parameters must be a mapping of sections")
+    sections = {}
+    for name, cls in SECTIONS.items():
+        given = data.get(name, {}) or {}
+        if not isinstance(given, dict):
+            raise InputError(f"{where}{name} must be a mapping")
+        known = {f.name for f in dataclasses.fields(cls)}
+        for key in given:
+            if key not in known:
+                raise InputError(f"{where}unknown parameter {name}.{key}")
+        values = {k: (float(v) if isinstance(v, int) and not isinstance(v, bool) else v)
+                  for k, v in given.items()}
+        for key, value in values.items():
+            check_value(name, key, value, where)
+        sections[name] = cls(**values)
+    for name in data:
+        if name not in SECTIONS:
+            raise InputError(f"{where}unknown section {name!r}")
+    params = Params(**sections)
+    check_consistency(params, where)
+    return params
+
+
+def check_consistency(params: Params, where: str = "") -> None:
+    """Cross-parameter checks that a single range cannot express."""
+    pl = params.planner
+    if pl.ds_curve > pl.ds_straight:
+        raise InputError(f"{where}planner.ds_curve = {pl.ds_curve} exceeds "
+                         f"planner.ds_straight = {pl.ds_straight}")
+    for key in ("start_speed", "end_speed"):
+        if getattr(pl, key) > pl.speed_limit_straight:
+            raise InputError(f"{where}planner.{key} = {getattr(pl, key)} exceeds "
+                             f"planner.speed_limit_straight = {pl.speed_limit_straight}")
+
+
+def load_params(path: str | Path | None = None) -> Params:
+    """Load a ROS 2 params file (taxi_planner: ros__parameters: ...); None gives the defaults."""
+    if path is None:
+        return Params()
+    path = Path(path)
+    where = f"{path}: "
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read config ({exc.strerror})") from None
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        line = f" line {mark.line + 1}" if mark else ""
+        raise InputError(f"{path}:{line} invalid YAML") from None
+    try:
+        data = doc[NODE_NAME]["ros__parameters"]
+    except (TypeError, KeyError):
+        raise InputError(f"{where}missing '{NODE_NAME}: ros__parameters:' block") from None
+    return params_from_dict(data, where)

@@ -1,0 +1,205 @@
+"""Route in, verified plan out: solve eq. (33), check it independently, post-process.
+
+A plan is returned only if the solver said optimal, the time, fuel and heat recomputed from
+the returned arrays agree with the solver's, eqs. (23)-(25) hold and every bound holds.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import model
+from .diagnose import diagnose_infeasible
+from .errors import InfeasibleError, VerificationError
+from .geometry import Grid, SmoothPath, build_grid
+from .optimize import solve
+from .params import Params
+from .routes import RouteInput
+
+REL_TOL = 1e-4  # recomputed time / fuel / heat vs the solver's epigraph values
+BOUND_TOL = 1e-5  # relative slack allowed on bounds
+
+
+@dataclass
+class Plan:
+    """A verified plan. Arrays have one entry per grid point; SI units."""
+
+    grid: Grid
+    params: Params
+    epsilon: float
+    heat_limit: float | None
+    cornering_model: str
+    t: np.ndarray  # s, arrival time
+    v: np.ndarray  # m/s
+    a: np.ndarray  # m/s^2
+    torque_left: np.ndarray  # N m
+    torque_right: np.ndarray  # N m
+    nose_gear_force: np.ndarray  # N, F_yf
+    main_gear_force_left: np.ndarray  # N
+    main_gear_force_right: np.ndarray  # N
+    steering_angle: np.ndarray  # rad
+    steering_rate: np.ndarray  # rad/s
+    power_left: np.ndarray  # W
+    power_right: np.ndarray  # W
+    fuel_flow: np.ndarray  # kg/s
+    temperature_left: np.ndarray  # degC
+    temperature_right: np.ndarray  # degC
+    slip: model.Sideslip  # the prescribed sideslip beta(s) this plan was solved for
+    summary: dict = field(default_factory=dict)
+
+    @property
+    def sideslip(self) -> np.ndarray:
+        """beta in rad per grid point."""
+        return self.slip.beta
+
+    def solution_dict(self) -> dict[str, list[float]]:
+        keys = ["t", "v", "a", "torque_left", "torque_right", "nose_gear_force",
+                "steering_angle", "main_gear_force_left", "main_gear_force_right"]
+        if self.cornering_model != "paper":
+            keys.append("sideslip")
+        return {k: getattr(self, k).tolist() for k in keys}
+
+    def to_dict(self) -> dict:
+        """The plan JSON of the CLI contract."""
+        return {"status": "optimal", "cornering_model": self.cornering_model,
+                "objective": {"epsilon": self.epsilon, "heat_limit": self.heat_limit},
+                "summary": self.summary, "parameters": self.params.to_dict(),
+                "grid": self.grid.to_dict(), "solution": self.solution_dict()}
+
+
+def plan_on_grid(grid: Grid, params: Params, slip: model.Sideslip | None = None,
+                 started: float | None = None) -> Plan:
+    """Solve, verify and post-process on a prepared grid with a fixed sideslip (default 0)."""
+    started = time.perf_counter() if started is None else started
+    pl = params.planner
+    slip = model.Sideslip.zero(grid.n_points) if slip is None else slip
+    effort = model.effort_map(grid.curvature, grid.curvature_rate, slip, params.aircraft)
+    sol = solve(grid, effort, params, pl.epsilon, pl.heat_limit)
+    if sol.status in ("infeasible", "infeasible_inaccurate"):
+        raise InfeasibleError(diagnose_infeasible(grid, effort, params, sol.status))
+    if sol.status != "optimal":
+        raise VerificationError(f"solver stopped with status {sol.status}; no plan published")
+    plan = _post_process(grid, params, slip, sol)
+    verify(plan, sol)
+    plan.summary["solve_time_s"] = sol.solve_time
+    plan.summary["wall_time_s"] = time.perf_counter() - started
+    return plan
+
+
+def _post_process(grid: Grid, params: Params, slip: model.Sideslip, sol) -> Plan:
+    ac, mo, apu, pl = params.aircraft, params.motor, params.apu, params.planner
+    v = np.sqrt(np.maximum(sol.b, 0.0))
+    dt = model.interval_times(grid.s, v)
+    t = np.concatenate([[0.0], np.cumsum(dt)])
+    f_l, f_r = model.main_gear_forces(grid.curvature, slip, ac)
+    delta = model.steering_angle(sol.nose_force, grid.curvature, slip, ac)
+    p_l, p_r = model.motor_power(sol.torque_l, v, ac), model.motor_power(sol.torque_r, v, ac)
+    flow = model.fuel_flow(sol.torque_l, sol.torque_r, v, ac, apu)
+    temp_l = model.temperature(sol.torque_l, dt, mo)
+    temp_r = model.temperature(sol.torque_r, dt, mo)
+    travel = float(t[-1])
+    fuel_idle = apu.idle_fuel_flow * travel
+    # drive fuel exactly as eq. (32) discretises it: c_1 / R_R * trapezoid of T^+ over s
+    tplus = np.maximum(sol.torque_l, 0) + np.maximum(sol.torque_r, 0)
+    fuel_drive = float(apu.fuel_per_watt / ac.wheel_radius * np.sum(
+        grid.ds * 0.5 * (tplus[:-1] + tplus[1:])))
+    summary = {
+        "travel_time_s": travel, "fuel_kg": fuel_idle + fuel_drive, "fuel_idle_kg": fuel_idle,
+        "fuel_drive_kg": fuel_drive,
+        "heat_left": model.heat_integral(sol.torque_l, dt),
+        "heat_right": model.heat_integral(sol.torque_r, dt),
+        "max_motor_power_w": float(max(np.abs(p_l).max(), np.abs(p_r).max())),
+        "max_speed_mps": float(v.max()),
+        "max_motor_temperature_c": {"left": float(temp_l.max()), "right": float(temp_r.max())},
+        "n_points": int(grid.n_points),
+    }
+    return Plan(
+        grid=grid, params=params, epsilon=pl.epsilon, heat_limit=pl.heat_limit,
+        cornering_model=pl.cornering_model, t=t, v=v, a=sol.a, torque_left=sol.torque_l,
+        torque_right=sol.torque_r, nose_gear_force=sol.nose_force, main_gear_force_left=f_l,
+        main_gear_force_right=f_r, steering_angle=delta,
+        steering_rate=np.gradient(delta, t), power_left=p_l, power_right=p_r, fuel_flow=flow,
+        temperature_left=temp_l, temperature_right=temp_r, slip=slip,
+        summary=summary)
+
+
+def _close(a: float, b: float, rel: float = REL_TOL) -> bool:
+    return abs(a - b) <= rel * max(abs(a), abs(b), 1e-12)
+
+
+def verify(plan: Plan, sol) -> None:
+    """Independent checks of a solver answer; raises VerificationError on any failure."""
+    g, p = plan.grid, plan.params
+    ac, mo, s = p.aircraft, p.motor, plan.summary
+    problems = []
+    if not _close(s["travel_time_s"], sol.travel_time):
+        problems.append(f"time {s['travel_time_s']:.4f} s vs solver {sol.travel_time:.4f} s")
+    if plan.epsilon < 1 and not _close(s["fuel_drive_kg"], sol.drive_fuel, 1e-3):
+        problems.append(f"drive fuel {s['fuel_drive_kg']:.5f} vs solver {sol.drive_fuel:.5f} kg")
+    if plan.heat_limit is not None:
+        for side, solver_heat in zip(("left", "right"), sol.heat):
+            mine = s[f"heat_{side}"]
+            if not _close(mine, solver_heat, 1e-3) and mine > solver_heat:
+                problems.append(f"heat {side} {mine:.4g} vs solver {solver_heat:.4g}")
+            if mine > plan.heat_limit * (1 + 1e-3):
+                problems.append(f"heat {side} {mine:.4g} exceeds limit {plan.heat_limit:.4g}")
+    res = model.dynamics_residuals(plan.a, plan.v**2, plan.torque_left, plan.torque_right,
+                                   plan.nose_gear_force, g.curvature, g.curvature_rate,
+                                   plan.slip, ac)
+    weight = ac.mass * ac.gravity
+    scale = np.array([weight, weight, weight * ac.nose_gear_x])[:, None]
+    worst = np.abs(res / scale).max(axis=1)
+    for k, eq in enumerate((23, 24, 25)):
+        if worst[k] > 1e-6:
+            problems.append(f"eq. ({eq}) residual {worst[k]:.2e} of m g")
+    trap = np.diff(plan.v**2) - g.ds * (plan.a[:-1] + plan.a[1:])
+    if np.abs(trap).max() > 1e-6 * g.speed_limit.max() ** 2:
+        problems.append(f"eq. (18) residual {np.abs(trap).max():.2e} m^2/s^2")
+    tq = np.maximum(np.abs(plan.torque_left), np.abs(plan.torque_right))
+    line = mo.torque_max - mo.power_slope * (plan.v**2 - mo.power_knee)
+    if np.any(tq > mo.torque_max * (1 + BOUND_TOL)):
+        problems.append("torque bound (11) violated")
+    if np.any(tq > line + mo.torque_max * BOUND_TOL):
+        problems.append("power line (28) violated")
+    if np.any(np.abs(plan.nose_gear_force) > ac.nose_force_max * (1 + BOUND_TOL)):
+        problems.append("nose-gear force bound violated")
+    if np.any(plan.v > g.speed_limit * (1 + BOUND_TOL)):
+        problems.append("speed limit (34) violated")
+    if problems:
+        raise VerificationError("solver answer failed verification: " + "; ".join(problems))
+
+
+def resample(plan: Plan, period: float) -> dict[str, np.ndarray]:
+    """The plan at a fixed time step `period` (s), for setpoints.
+
+    Within each interval the acceleration is constant (the same assumption as the time
+    formula), so s(t) and v(t) are exact; other quantities are interpolated in s.
+    """
+    if not period > 0:
+        raise ValueError("period must be positive")
+    t_out = np.arange(0.0, plan.t[-1], period)
+    t_out = np.append(t_out, plan.t[-1]) if plan.t[-1] - t_out[-1] > 1e-9 else t_out
+    k = np.clip(np.searchsorted(plan.t, t_out, side="right") - 1, 0, plan.t.size - 2)
+    tau = t_out - plan.t[k]
+    acc = (plan.v[k + 1] ** 2 - plan.v[k] ** 2) / (2 * plan.grid.ds[k])
+    v = plan.v[k] + acc * tau
+    s = np.minimum(plan.grid.s[k] + plan.v[k] * tau + 0.5 * acc * tau**2, plan.grid.s[-1])
+    out = {"t": t_out, "s": s, "v": v, "a": acc}
+    for key in ("torque_left", "torque_right", "nose_gear_force", "steering_angle",
+                "steering_rate", "sideslip"):
+        out[key] = np.interp(s, plan.grid.s, getattr(plan, key))
+    out["heading"] = np.interp(s, plan.grid.s, plan.grid.heading)
+    out["x"] = np.interp(s, plan.grid.s, plan.grid.x)
+    out["y"] = np.interp(s, plan.grid.s, plan.grid.y)
+    return out
+
+
+def plan_route(route: RouteInput, params: Params, limit_at=None) -> Plan:
+    """Route vertices in, verified plan out (wall time counted from here)."""
+    started = time.perf_counter()
+    path = SmoothPath(route.x, route.y, route.where)
+    grid = build_grid(path, params.planner, limit_at)
+    return plan_on_grid(grid, params, started=started)

@@ -1,0 +1,42 @@
+"""Figures in the style of the paper's Figs. 3-5, against s."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .plan import Plan  # noqa: E402
+
+
+def plot_plan(plan: Plan, path: str) -> None:
+    """Speed and limit, T_avg / T_diff, F_yf, steering angle and rate; saved as PNG."""
+    s = plan.grid.s
+    fig, axes = plt.subplots(5, 1, figsize=(10, 12), sharex=True)
+    axes[0].plot(s, plan.v, label="v")
+    axes[0].plot(s, plan.grid.speed_limit, "--", label="limit")
+    axes[0].set_ylabel("speed [m/s]")
+    axes[1].plot(s, 0.5 * (plan.torque_left + plan.torque_right) / 1e3, label="T_avg")
+    axes[1].plot(s, (plan.torque_right - plan.torque_left) / 1e3, label="T_diff")
+    axes[1].set_ylabel("torque [kN m]")
+    axes[2].plot(s, plan.nose_gear_force / 1e3)
+    axes[2].axhline(plan.params.aircraft.nose_force_max / 1e3, ls="--", c="k", lw=0.8)
+    axes[2].axhline(-plan.params.aircraft.nose_force_max / 1e3, ls="--", c="k", lw=0.8)
+    axes[2].set_ylabel("F_yf [kN]")
+    axes[3].plot(s, np.rad2deg(plan.steering_angle))
+    axes[3].set_ylabel("delta [deg]")
+    axes[4].plot(s, np.rad2deg(plan.steering_rate))
+    axes[4].set_ylabel("d delta/dt [deg/s]")
+    axes[4].set_xlabel("s [m]")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(loc="upper right")
+    summ = plan.summary
+    fig.suptitle(f"{plan.cornering_model} model, eps = {plan.epsilon:g}: "
+                 f"{summ['travel_time_s']:.1f} s, {summ['fuel_kg']:.2f} kg")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
