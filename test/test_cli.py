@@ -1,0 +1,118 @@
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import shared_file
+
+from taxi_planner.cli import main
+
+
+def run_cli(*args):
+    proc = subprocess.run([sys.executable, "-m", "taxi_planner.cli", *args],
+                          capture_output=True, text=True, timeout=300)
+    return proc.returncode, proc.stdout, proc.stderr
+
+
+def test_plan_reference_json_contract(tmp_path, capsys):
+    out = tmp_path / "plan.json"
+    png = tmp_path / "plan.png"
+    csv_out = tmp_path / "plan.csv"
+    assert main(["plan", "reference", "--json", str(out), "--plot", str(png),
+                 "--csv", str(csv_out)]) == 0
+    doc = json.loads(out.read_text())
+    assert doc["status"] == "optimal" and doc["cornering_model"] == "paper"
+    assert set(doc["objective"]) == {"epsilon", "heat_limit"}
+    assert {"travel_time_s", "fuel_kg", "fuel_idle_kg", "fuel_drive_kg", "heat_left",
+            "heat_right", "max_motor_power_w", "max_speed_mps", "solve_time_s", "wall_time_s",
+            "n_points"} <= set(doc["summary"])
+    assert set(doc["parameters"]) == {"aircraft", "motor", "apu", "planner"}
+    assert set(doc["grid"]) == {"s", "x", "y", "heading", "curvature", "curvature_rate",
+                                "speed_limit"}
+    assert {"t", "v", "a", "torque_left", "torque_right", "nose_gear_force", "steering_angle",
+            "main_gear_force_left", "main_gear_force_right"} == set(doc["solution"])
+    n = doc["summary"]["n_points"]
+    assert all(len(v) == n for v in doc["solution"].values())
+    assert png.stat().st_size > 10000
+    assert csv_out.read_text().splitlines()[0].startswith("s,x,y")
+    assert "travel time" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["plan", "nowhere.csv"], "nowhere.csv"),
+    (["plan", "route.txt"], "unknown route format"),
+    (["plan", "reference", "--epsilon", "2"], "epsilon"),
+    (["plan", "reference", "--heat-limit", "-3"], "heat_limit"),
+    (["plan", "reference", "--config", "missing.yaml"], "missing.yaml"),
+    (["plan", "reference", "--cornering-model", "magic"], "cornering-model"),
+    (["frobnicate"], "invalid choice"),
+])
+def test_bad_input_exits_2_with_one_line(args, needle, capsys):
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and needle in err
+    assert err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_bad_csv_names_line(tmp_path):
+    f = tmp_path / "r.csv"
+    f.write_text("x,y\n0,0\n10,abc\n")
+    code, _, err = run_cli("plan", str(f))
+    assert code == 2 and "line 3" in err and "Traceback" not in err
+    f.write_text("x,y\n0,0\n10,0\n20,nan\n")
+    code, _, err = run_cli("plan", str(f))
+    assert code == 2 and "pose 2" in err
+
+
+def test_bad_geojson(tmp_path):
+    f = tmp_path / "r.geojson"
+    f.write_text('{"type": "Point", "coordinates": [0, 0]}')
+    code, _, err = run_cli("plan", str(f))
+    assert code == 2 and "LineString" in err
+    f.write_text("{nope")
+    code, _, err = run_cli("plan", str(f))
+    assert code == 2 and "invalid JSON" in err
+
+
+def test_infeasible_exits_3_with_diagnosis(tmp_path):
+    th = np.linspace(0, np.pi / 2, 60)
+    x = np.concatenate([np.linspace(-100, -2, 30), 60 * np.sin(th)])
+    y = np.concatenate([np.zeros(30), 60 * (1 - np.cos(th))])
+    f = tmp_path / "tight.csv"
+    f.write_text("x,y\n" + "\n".join(f"{a},{b}" for a, b in zip(x, y)))
+    code, _, err = run_cli("plan", str(f))
+    assert code == 3
+    assert err.startswith("error: infeasible: turn at s = ") and "R = " in err
+
+
+def test_real_route_geojson_projects_to_its_length():
+    path = shared_file("routes", "EGPH_r1.geojson")
+    from taxi_planner.routes import load_route
+
+    route = load_route(str(path))
+    length = np.sum(np.hypot(np.diff(route.x), np.diff(route.y)))
+    # independent: WGS-84 meridian / prime-vertical radii at each segment's mid latitude
+    lon, lat = np.radians(np.array(json.loads(path.read_text())["features"][0]["geometry"]
+                                   ["coordinates"])).T
+    e2, a0 = 6.69437999014e-3, 6378137.0
+    mid = 0.5 * (lat[1:] + lat[:-1])
+    w = 1 - e2 * np.sin(mid) ** 2
+    seg = np.hypot(np.diff(lat) * a0 * (1 - e2) / w**1.5, np.diff(lon) * a0 / np.sqrt(w)
+                   * np.cos(mid))
+    assert length == pytest.approx(seg.sum(), rel=1e-6)
+    # the file's length_m (1322.8) is a spherical haversine, 0.3 % shorter at 56 N
+    assert length == pytest.approx(1322.8, rel=5e-3)
+
+
+def test_table2_json(tmp_path):
+    out = tmp_path / "t2.json"
+    code, stdout, _ = run_cli("table2", "--json", str(out))
+    assert code == 0
+    rows = {r["name"]: r for r in json.loads(out.read_text())["rows"]}
+    assert list(rows) == ["T", "C", "HT", "HC"]
+    assert rows["T"]["travel_time_s"] == pytest.approx(621.3, rel=0.01)
+    assert rows["T"]["fuel_kg"] == pytest.approx(17.9, rel=0.01)
+    assert rows["HT"]["travel_time_s"] == pytest.approx(654.3, rel=0.01)
+    assert all(r["status"] == "optimal" for r in rows.values())
+    assert "626.1" in stdout

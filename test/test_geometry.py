@@ -1,0 +1,100 @@
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from taxi_planner.errors import InputError
+from taxi_planner.geometry import SmoothPath, build_grid, clean_polyline
+from taxi_planner.params import Planner
+from taxi_planner.reference import ReferenceRoute
+
+
+def circle(radius, angle, spacing=1.0, sign=1.0):
+    n = max(int(radius * angle / spacing), 8)
+    th = np.linspace(0, angle, n + 1)
+    return radius * np.sin(th), sign * radius * (1 - np.cos(th))
+
+
+@pytest.mark.parametrize("radius", [30.0, 250.0, 1000.0])
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_circle_curvature(radius, sign):
+    path = SmoothPath(*circle(radius, np.pi / 2, sign=sign))
+    assert path.length == pytest.approx(radius * np.pi / 2, rel=1e-6)
+    s = np.linspace(0.1 * path.length, 0.9 * path.length, 50)
+    geo = path.sample(s)
+    np.testing.assert_allclose(geo["curvature"], sign / radius, rtol=1e-4)
+    np.testing.assert_allclose(geo["curvature_rate"], 0.0, atol=1e-6 / radius)
+    np.testing.assert_allclose(geo["heading"], sign * s / radius, atol=1e-6)
+
+
+def test_reference_clothoids_match_analytic_curvature():
+    ref = ReferenceRoute()
+    path = SmoothPath(*ref.points())
+    assert path.length == pytest.approx(ref.length, rel=1e-6)
+    s = np.linspace(0, ref.length, 4000)
+    geo = path.sample(s)
+    np.testing.assert_allclose(geo["curvature"], ref.curvature(s), atol=2e-5)
+    # in the middle of the first clothoid, kappa' = (1/R) / L_c
+    mid = ref.straights[0] + ref.clothoid / 2
+    rate = path.sample(np.array([mid]))["curvature_rate"][0]
+    assert rate == pytest.approx(1 / ref.radii[0] / ref.clothoid, rel=0.02)
+
+
+def test_grid_spacing_and_speed_limit():
+    ref = ReferenceRoute()
+    planner = Planner()
+    grid = build_grid(SmoothPath(*ref.points()), planner)
+    ds = grid.ds
+    assert grid.s[0] == 0 and grid.s[-1] == pytest.approx(ref.length, rel=1e-6)
+    assert ds.max() <= planner.ds_straight + 1e-9 and ds.min() > 0
+    curved = np.abs(grid.curvature[:-1]) > 1.0 / planner.curve_radius
+    assert ds[curved].max() <= planner.ds_curve + 1e-9
+    # eq. (34) vector: straight limit, and sqrt(a_lat / kappa) in turns
+    assert grid.speed_limit.max() == pytest.approx(planner.speed_limit_straight)
+    r_min = min(ref.radii)
+    assert grid.speed_limit.min() == pytest.approx(
+        min(planner.speed_limit_straight, np.sqrt(planner.lateral_acceleration_max * r_min)),
+        rel=1e-3)
+
+
+@pytest.mark.parametrize("x,y,needle", [
+    ([0.0], [0.0], "at least 2"),
+    ([0, 1, np.nan], [0, 0, 0], "pose 2 is not finite"),
+    ([0, np.inf], [0, 0], "pose 1"),
+    ([5, 5, 5], [1, 1, 1], "identical"),
+    ([0, 100, 0], [0, 1, 2], "reversal at pose 1"),
+])
+def test_bad_geometry_names_the_place(x, y, needle):
+    with pytest.raises(InputError, match=needle):
+        clean_polyline(x, y)
+
+
+def test_reversal_reports_s():
+    with pytest.raises(InputError, match=r"s = 50\.0 m"):
+        clean_polyline([0, 25, 50, 40], [0, 0, 0, 1])
+
+
+@settings(max_examples=40, deadline=None)
+@given(radius=st.floats(20, 3000), angle=st.floats(0.3, 3.0), spacing=st.floats(0.5, 5))
+def test_property_circle_curvature(radius, angle, spacing):
+    path = SmoothPath(*circle(radius, angle, spacing))
+    s = np.linspace(0.2, 0.8, 20) * path.length
+    k = path.sample(s)["curvature"]
+    np.testing.assert_allclose(k, 1 / radius, rtol=5e-3)
+
+
+@settings(max_examples=60, deadline=None)
+@given(pts=st.lists(st.tuples(st.floats(-1e4, 1e4), st.floats(-1e4, 1e4)), min_size=2,
+                    max_size=30))
+def test_property_polyline_either_error_or_monotone_grid(pts):
+    x, y = np.array(pts).T
+    try:
+        path = SmoothPath(x, y)
+    except InputError:
+        return
+    assert np.isfinite(path.length) and path.length > 0
+    grid = build_grid(path, Planner(start_speed=0.01, end_speed=0.01,
+                                    lateral_acceleration_max=20.0))
+    assert np.all(np.diff(grid.s) > 0)
+    assert np.all(np.isfinite(grid.curvature)) and np.all(grid.speed_limit > 0)
+    assert np.all(np.abs(np.diff(grid.heading)) < np.pi)

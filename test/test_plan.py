@@ -1,0 +1,145 @@
+import re
+
+import numpy as np
+import pytest
+from toppra_oracle import toppra_time
+
+from taxi_planner import model
+from taxi_planner.errors import InfeasibleError
+from taxi_planner.geometry import SmoothPath, build_grid
+from taxi_planner.params import Params
+from taxi_planner.plan import plan_on_grid, plan_route, resample
+from taxi_planner.routes import RouteInput
+from taxi_planner.table2 import HEAT_LIMIT_HT
+
+
+def test_straight_line_bang_bang_closed_form():
+    """Time-optimal on a straight with only the torque bound active: accelerate at
+    (2 T_max / R_R - F_r) / m, brake at (2 T_max / R_R + F_r) / m."""
+    p = Params().replace("motor", power_slope=0.0).replace(
+        "planner", epsilon=1.0, ds_straight=2.0, ds_curve=2.0)
+    length = 300.0
+    plan = plan_route(RouteInput(np.array([0.0, length]), np.zeros(2), "line"), p)
+    ac, mo, pl = p.aircraft, p.motor, p.planner
+    a1 = (2 * mo.torque_max / ac.wheel_radius - ac.rolling_resistance) / ac.mass
+    a2 = (2 * mo.torque_max / ac.wheel_radius + ac.rolling_resistance) / ac.mass
+    v0, ve = pl.start_speed, pl.end_speed
+    vp = np.sqrt((length + v0**2 / (2 * a1) + ve**2 / (2 * a2)) / (1 / (2 * a1) + 1 / (2 * a2)))
+    assert vp < pl.speed_limit_straight
+    t_exact = (vp - v0) / a1 + (vp - ve) / a2
+    assert plan.summary["travel_time_s"] == pytest.approx(t_exact, rel=2e-3)
+    # the switch point lies between nodes: the node peak is within one interval of it
+    assert vp * (1 - 5e-3) < plan.v.max() <= vp * (1 + 1e-6)
+    np.testing.assert_allclose(plan.torque_left, plan.torque_right, atol=1e-3 * mo.torque_max)
+
+
+def test_time_optimal_matches_toppra(reference_route, plan_T):
+    grid = plan_T.grid
+    effort = model.effort_map(grid.curvature, grid.curvature_rate,
+                              model.Sideslip.zero(grid.n_points), plan_T.params.aircraft)
+    t_toppra, _ = toppra_time(grid, effort, plan_T.params)
+    assert plan_T.summary["travel_time_s"] == pytest.approx(t_toppra, rel=5e-3)
+
+
+def test_pareto_consistency(reference_route, plan_T, plan_C, plan_HT, plan_HC):
+    """T is fastest, C uses least fuel; a mixed weight lies between; heat limits cost time."""
+    sT, sC = plan_T.summary, plan_C.summary
+    assert sT["travel_time_s"] < sC["travel_time_s"]
+    assert sC["fuel_kg"] < sT["fuel_kg"]
+    mid = plan_route(reference_route, Params().replace("planner", epsilon=0.02)).summary
+    assert sT["travel_time_s"] <= mid["travel_time_s"] + 1e-6 <= sC["travel_time_s"] + 2e-6
+    assert sC["fuel_kg"] <= mid["fuel_kg"] + 1e-6 <= sT["fuel_kg"] + 2e-6
+    assert plan_HT.summary["travel_time_s"] > sT["travel_time_s"]
+    assert plan_HT.summary["travel_time_s"] <= plan_HC.summary["travel_time_s"]
+    assert plan_HC.summary["fuel_kg"] <= plan_HT.summary["fuel_kg"]
+
+
+def test_heat_limit_holds_and_binds(plan_T, plan_HT):
+    heat = max(plan_HT.summary["heat_left"], plan_HT.summary["heat_right"])
+    assert heat <= HEAT_LIMIT_HT * (1 + 1e-6)
+    assert heat == pytest.approx(HEAT_LIMIT_HT, rel=1e-3)
+    assert max(plan_T.summary["heat_left"], plan_T.summary["heat_right"]) > HEAT_LIMIT_HT * 1.2
+    assert max(plan_HT.temperature_left.max(), plan_HT.temperature_right.max()) < max(
+        plan_T.temperature_left.max(), plan_T.temperature_right.max())
+
+
+@pytest.mark.parametrize("which", ["plan_T", "plan_C", "plan_HC"])
+def test_recomputed_from_arrays(which, request):
+    plan = request.getfixturevalue(which)
+    p, g = plan.params, plan.grid
+    ac, apu = p.aircraft, p.apu
+    # time: integrate ds / v exactly under constant acceleration per interval
+    acc = np.diff(plan.v**2) / (2 * g.ds)
+    dt = np.where(np.abs(acc) > 1e-12, np.diff(plan.v) / np.where(acc == 0, 1, acc),
+                  g.ds / plan.v[:-1])
+    assert np.sum(dt) == pytest.approx(plan.summary["travel_time_s"], rel=1e-6)
+    np.testing.assert_allclose(plan.t[-1], plan.summary["travel_time_s"])
+    # fuel in the time domain (eq. 14 integrated over t) vs eq. (32) over s
+    flow = model.fuel_flow(plan.torque_left, plan.torque_right, plan.v, ac, apu)
+    fuel_t = np.sum(dt * 0.5 * (flow[1:] + flow[:-1]))
+    assert fuel_t == pytest.approx(plan.summary["fuel_kg"], rel=5e-3)
+    # equations of motion from the returned arrays
+    res = model.dynamics_residuals(plan.a, plan.v**2, plan.torque_left, plan.torque_right,
+                                   plan.nose_gear_force, g.curvature, g.curvature_rate,
+                                   plan.slip, ac)
+    assert np.abs(res[:2]).max() < 1e-3 * ac.nose_force_max
+    # bounds
+    mo = p.motor
+    assert np.abs(plan.torque_left).max() <= mo.torque_max * (1 + 1e-6)
+    assert np.abs(plan.nose_gear_force).max() <= ac.nose_force_max * (1 + 1e-6)
+    assert np.all(plan.v <= g.speed_limit * (1 + 1e-6))
+    assert plan.v[0] == pytest.approx(p.planner.start_speed, rel=1e-4)
+    assert plan.v[-1] == pytest.approx(p.planner.end_speed, rel=1e-4)
+
+
+def test_steering_inverts_the_tyre_model(plan_C):
+    ac = plan_C.params.aircraft
+    phi = model.nose_kinematic_angle(plan_C.grid.curvature, plan_C.slip, ac)
+    f_cf = ac.nose_cornering_stiffness * (plan_C.steering_angle - phi)  # eq. (4), linear tyre
+    np.testing.assert_allclose(f_cf * np.cos(plan_C.steering_angle), plan_C.nose_gear_force,
+                               atol=1e-6)
+    assert np.abs(plan_C.steering_angle).max() < 0.2  # paper Fig. 5: about 0.1 rad
+
+
+def test_tight_turn_is_infeasible_with_diagnosis():
+    """The paper's model cannot fly R = 50 m at 10 kt (model notes 3)."""
+    th = np.linspace(0, np.pi / 2, 80)
+    x = np.concatenate([np.linspace(-200, -2, 50), 50 * np.sin(th),
+                        np.full(50, 50.0)])
+    y = np.concatenate([np.zeros(50), 50 * (1 - np.cos(th)), np.linspace(52, 250, 50)])
+    p = Params().replace("planner", lateral_acceleration_max=0.52)
+    with pytest.raises(InfeasibleError) as info:
+        plan_route(RouteInput(x, y, "tight"), p)
+    msg = str(info.value)
+    # the curvature jumps at the arc ends; the spline rounds them to R of about 46-50 m
+    assert re.search(r"turn at s = \d+ m \(R = (4[5-9]|50) m\)", msg), msg
+    assert "nose-gear force" in msg or "torque" in msg
+
+
+def test_heat_limit_too_small_is_diagnosed(reference_route):
+    p = Params().replace("planner", epsilon=1.0, heat_limit=1e8)
+    with pytest.raises(InfeasibleError, match="heat_limit"):
+        plan_route(reference_route, p)
+
+
+def test_resample_fixed_step(plan_C):
+    out = resample(plan_C, 0.5)
+    assert np.all(np.diff(out["t"]) > 0)
+    np.testing.assert_allclose(np.diff(out["t"])[:-1], 0.5)
+    assert out["t"][-1] == pytest.approx(plan_C.t[-1])
+    assert out["s"][-1] == pytest.approx(plan_C.grid.s[-1], abs=1e-6)
+    assert np.all(np.diff(out["s"]) >= -1e-9)
+    # s and v at the grid nodes' times match the plan
+    s_at = np.interp(plan_C.t, out["t"], out["s"])
+    np.testing.assert_allclose(s_at, plan_C.grid.s, atol=0.5 * plan_C.v.max() * 0.5)
+
+
+def test_grid_plan_reuses_grid(plan_C):
+    again = plan_on_grid(plan_C.grid, plan_C.params)
+    assert again.summary["fuel_kg"] == pytest.approx(plan_C.summary["fuel_kg"], rel=1e-6)
+
+
+def test_route_from_smooth_samples():
+    path = SmoothPath(np.linspace(0, 1000, 11), np.zeros(11))
+    grid = build_grid(path, Params().planner)
+    assert grid.n_points == 51
