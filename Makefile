@@ -13,7 +13,7 @@ $(STAMP): setup.py package.xml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/python -m taxi_planner.ros.demo --route reference
+	$(BIN)/taxi-plan plan reference --plot docs/reference_plan.png
 
 test: $(STAMP)
 	$(BIN)/ruff check taxi_planner test benchmarks scripts
