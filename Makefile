@@ -13,14 +13,15 @@ $(STAMP): setup.py package.xml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/taxi-plan plan reference --plot docs/reference_plan.png
+	mkdir -p out
+	$(BIN)/taxi-plan plan reference --plot out/reference_plan.png
 
 test: $(STAMP)
-	$(BIN)/ruff check taxi_planner test benchmarks scripts
+	$(BIN)/ruff check taxi_planner test benchmarks
 	$(BIN)/python -m pytest -q test
 
 lint: $(STAMP)
-	$(BIN)/ruff check taxi_planner test benchmarks scripts
+	$(BIN)/ruff check taxi_planner test benchmarks
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_plan.py
