@@ -23,6 +23,7 @@ VERBOSE = False
 # Clarabel's 1e-8 defaults sit at the edge of double precision for this problem: the
 # residuals reach 1e-11, then the duality gap stalls between 1e-8 and 1e-6 on round-off.
 # A 1e-6 relative gap is met reliably; every answer is verified independently anyway.
+SMOOTHING = 1e-5  # weight of the total variation of a (s^2/m) in the scaled objective
 SOLVER_OPTS = dict(tol_gap_abs=1e-6, tol_gap_rel=1e-6, tol_feas=1e-7)
 
 
@@ -115,7 +116,10 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     objective = epsilon * travel_time + (1 - epsilon) * fuel  # eq. (33)
     t_nominal = float(grid.s[-1] / v_ref)  # objective scale: the cost of a plan at v_ref
     cost_scale = (epsilon + (1 - epsilon) * apu.idle_fuel_flow) * t_nominal
-    problem = cp.Problem(cp.Minimize(objective / cost_scale), cons)
+    # Trapezoidal collocation leaves an odd-even mode in a (only a_i + a_i+1 is fixed) that a
+    # linear cost does not see; a tiny total-variation term on a picks the smooth optimum.
+    smoothing = SMOOTHING * cp.norm1(cp.diff(a))
+    problem = cp.Problem(cp.Minimize(objective / cost_scale + smoothing), cons)
     problem.solve(solver=cp.CLARABEL, verbose=VERBOSE, **SOLVER_OPTS)
     stats = problem.solver_stats
     setup = time.perf_counter() - t0 - float(stats.solve_time or 0.0)

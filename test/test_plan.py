@@ -70,8 +70,10 @@ def test_recomputed_from_arrays(which, request):
     ac, apu = p.aircraft, p.apu
     # time: integrate ds / v exactly under constant acceleration per interval
     acc = np.diff(plan.v**2) / (2 * g.ds)
-    dt = np.where(np.abs(acc) > 1e-12, np.diff(plan.v) / np.where(acc == 0, 1, acc),
-                  g.ds / plan.v[:-1])
+    # dv / acc cancels badly at near-constant speed; there ds / mean(v) is the same, exactly
+    steady = np.abs(acc) < 1e-6
+    dt = np.where(steady, g.ds / (0.5 * (plan.v[:-1] + plan.v[1:])),
+                  np.diff(plan.v) / np.where(steady, 1.0, acc))
     assert np.sum(dt) == pytest.approx(plan.summary["travel_time_s"], rel=1e-6)
     np.testing.assert_allclose(plan.t[-1], plan.summary["travel_time_s"])
     # fuel in the time domain (eq. 14 integrated over t) vs eq. (32) over s
@@ -143,3 +145,15 @@ def test_route_from_smooth_samples():
     path = SmoothPath(np.linspace(0, 1000, 11), np.zeros(11))
     grid = build_grid(path, Params().planner)
     assert grid.n_points == 51
+
+
+def test_corner_torques_do_not_chatter(plan_C):
+    """Inside constant-radius arcs the speed is nearly constant; the torque must not jump
+    between neighbouring grid points (the odd-even mode of trapezoidal collocation)."""
+    g = plan_C.grid
+    arc = np.abs(g.curvature_rate) < 1e-9
+    arc &= np.abs(g.curvature) > 1.0 / 1000.0
+    t_avg = 0.5 * (plan_C.torque_left + plan_C.torque_right)
+    jumps = np.abs(np.diff(t_avg))[arc[:-1] & arc[1:]]
+    assert jumps.size > 100
+    assert np.quantile(jumps, 0.95) < 0.01 * plan_C.params.motor.torque_max
