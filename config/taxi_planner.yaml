@@ -39,3 +39,4 @@ taxi_planner:
       speed_limit_straight: 15.43      # m/s (30 kt)
       lateral_acceleration_max: 1.0    # m/s^2
       cornering_model: paper
+      power_model: exact               # exact eq. (12) by sequential tangents, or line (eq. 28)

@@ -17,6 +17,15 @@ from .params import Params
 N_SPEEDS = 200
 
 
+def power_cap(b: np.ndarray, grid: Grid, params: Params) -> np.ndarray:
+    """Torque allowed by the power model at b (n_points, n_speeds), in N m."""
+    mo, ac = params.motor, params.aircraft
+    if params.planner.power_model == "line":
+        return mo.torque_max - mo.power_slope * (b - mo.power_knee)  # eq. (28)
+    outer = 1 + ac.half_track * np.abs(grid.curvature)[:, None]  # the faster wheel, eq. (12)
+    return mo.power_max * ac.wheel_radius / (outer * np.sqrt(np.maximum(b, 1e-12)))
+
+
 def steady_violations(grid: Grid, effort: EffortMap, params: Params, b: np.ndarray):
     """Normalised violations (>0 is violated) for torque, power line, nose force.
 
@@ -26,7 +35,7 @@ def steady_violations(grid: Grid, effort: EffortMap, params: Params, b: np.ndarr
     mo, ac = params.motor, params.aircraft
     eff = effort.B[:, None, :] * b[..., None] + effort.C[:, None, :]
     torque = np.maximum(np.abs(eff[..., 0]), np.abs(eff[..., 1]))
-    line = mo.torque_max - mo.power_slope * (b - mo.power_knee)
+    line = power_cap(b, grid, params)
     viol = np.stack([torque / mo.torque_max - 1, (torque - line) / mo.torque_max,
                      np.abs(eff[..., 2]) / ac.nose_force_max - 1])
     return viol, eff
@@ -62,7 +71,7 @@ def steady_infeasibility(grid: Grid, effort: EffortMap, params: Params) -> str |
     if which == 0:
         return (f"{place} needs motor torque {torque / 1e3:.1f} kN m > "
                 f"{mo.torque_max / 1e3:.1f} kN m {speed}")
-    line = mo.torque_max - mo.power_slope * (b[i, j] - mo.power_knee)
+    line = power_cap(b, grid, params)[i, j]
     return (f"{place} needs motor torque {torque / 1e3:.1f} kN m > power limit "
             f"{line / 1e3:.1f} kN m {speed}")
 

@@ -143,6 +143,11 @@ def motor_power(torque: np.ndarray, v: np.ndarray, ac: Aircraft) -> np.ndarray:
     return torque * v / ac.wheel_radius
 
 
+def wheel_speed_factors(curvature: np.ndarray, ac: Aircraft):
+    """omega / (v / R_R) of the left and right wheel: 1 -/+ a kappa (yaw included)."""
+    return 1 - ac.half_track * curvature, 1 + ac.half_track * curvature
+
+
 def fuel_flow(torque_l, torque_r, v, ac: Aircraft, apu: Apu) -> np.ndarray:
     """APU fuel flow in kg/s, eq. (14); braking power is dissipated, not stored."""
     drive = (np.maximum(motor_power(torque_l, v, ac), 0)

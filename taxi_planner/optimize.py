@@ -16,7 +16,7 @@ import cvxpy as cp
 import numpy as np
 
 from .geometry import Grid
-from .model import EffortMap
+from .model import EffortMap, wheel_speed_factors
 from .params import Params
 
 VERBOSE = False
@@ -32,6 +32,7 @@ class Solution:
     """Raw optimiser output in SI units, one entry per grid point."""
 
     status: str
+    objective: float  # eps * time + (1 - eps) * fuel, in s and kg as eq. (33) mixes them
     b: np.ndarray  # m^2/s^2
     a: np.ndarray  # m/s^2
     torque_l: np.ndarray  # N m
@@ -49,9 +50,25 @@ def _rotated_soc(x: cp.Expression, y: cp.Expression, *z: cp.Expression) -> cp.Co
     return cp.SOC(x + y, cp.vstack([2 * zk for zk in z] + [x - y]), axis=0)
 
 
+def power_tangent(b_hat: np.ndarray, wheel_factor: np.ndarray, params: Params):
+    """Tangent of the exact power limit (12) at b_hat: T <= T0 - k (b - b_hat), per node.
+
+    |T| omega <= P_max with omega = wheel_factor * sqrt(b) / R_R gives
+    |T| <= f(b) = P_max R_R / (wheel_factor sqrt b). f is convex, so its tangent lies below it:
+    a conservative, convex restriction that is exact at b_hat (model notes 7).
+    """
+    pr = params.motor.power_max * params.aircraft.wheel_radius / np.maximum(wheel_factor, 0.05)
+    b_hat = np.maximum(b_hat, 1e-6)
+    return pr / np.sqrt(b_hat), 0.5 * pr * b_hat**-1.5
+
+
 def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
-          heat_limit: float | None) -> Solution:
-    """Solve eq. (33) on the grid with objective eps*C_T + (1-eps)*C_F."""
+          heat_limit: float | None, tangent_at: np.ndarray | None = None) -> Solution:
+    """Solve eq. (33) on the grid with objective eps*C_T + (1-eps)*C_F.
+
+    tangent_at: None applies the paper's power line (28); an array of b (m^2/s^2) per node
+    applies the tangent of the exact power limit (12) there instead, for each wheel.
+    """
     t0 = time.perf_counter()
     ac, mo, apu, pl = params.aircraft, params.motor, params.apu, params.planner
     n, ds = grid.n_points, grid.ds
@@ -88,9 +105,15 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
         _rotated_soc(bt, np.ones(n), c),
         _rotated_soc(d, c[:-1] + c[1:], np.ones(n - 1)),
     ]
-    # eq. (28) power line, applied to driving and braking as in (33)
-    power_line = 1 - mo.power_slope * (b - mo.power_knee) / t_ref
-    cons += [cp.abs(tl) <= power_line, cp.abs(tr) <= power_line]
+    if tangent_at is None:
+        # eq. (28) power line, applied to driving and braking as in (33)
+        power_line = 1 - mo.power_slope * (b - mo.power_knee) / t_ref
+        cons += [cp.abs(tl) <= power_line, cp.abs(tr) <= power_line]
+    else:
+        # eq. (12) with the wheel speeds (1 -/+ a kappa) v / R_R, as tangents at tangent_at
+        for tt, factor in zip((tl, tr), wheel_speed_factors(grid.curvature, ac)):
+            t0, k = power_tangent(tangent_at, factor, params)
+            cons.append(cp.abs(tt) <= (t0 - cp.multiply(k, b - tangent_at)) / t_ref)
 
     travel_time = 2 * (ds @ d) / v_ref  # eq. (30)
     fuel_terms = epsilon < 1
@@ -126,11 +149,11 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     status = problem.status
     if status not in (cp.OPTIMAL,):
         nan = np.full(n, np.nan)
-        return Solution(status, nan, nan, nan, nan, nan, np.nan, np.nan, (np.nan, np.nan),
+        return Solution(status, np.nan, nan, nan, nan, nan, nan, np.nan, np.nan, (np.nan, np.nan),
                         float(stats.solve_time or 0.0), setup)
     heat = (tuple(float(h.value) for h in heat_vars) if heat_vars else (np.nan, np.nan))
     return Solution(
-        status=status, b=b.value, a=a.value, torque_l=t_ref * tl.value,
-        torque_r=t_ref * tr.value, nose_force=f_ref * f.value,
+        status=status, objective=float(objective.value), b=b.value, a=a.value,
+        torque_l=t_ref * tl.value, torque_r=t_ref * tr.value, nose_force=f_ref * f.value,
         travel_time=float(travel_time.value), drive_fuel=float(drive_fuel.value), heat=heat,
         solve_time=float(stats.solve_time or 0.0), setup_time=setup)

@@ -19,6 +19,7 @@ from .errors import InputError
 
 NODE_NAME = "taxi_planner"
 CORNERING_MODELS = ("paper",)
+POWER_MODELS = ("exact", "line")
 
 
 def _p(default, unit, lo, hi, doc, source, *, lo_open=False, nullable=False, choices=None):
@@ -125,6 +126,9 @@ class Planner:
                                          lo_open=True)
     cornering_model: str = _p("paper", "", None, None, "cornering model", "paper, or "
                               "model notes 4", choices=CORNERING_MODELS)
+    power_model: str = _p("exact", "", None, None, "motor power limit: exact eq. (12) by "
+                          "sequential tangents, or the paper's line eq. (28)", "model notes 7",
+                          choices=POWER_MODELS)
 
 
 SECTIONS: dict[str, type] = {"aircraft": Aircraft, "motor": Motor, "apu": Apu,

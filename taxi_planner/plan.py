@@ -6,6 +6,7 @@ the returned arrays agree with the solver's, eqs. (23)-(25) hold and every bound
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -21,6 +22,8 @@ from .routes import RouteInput
 
 REL_TOL = 1e-4  # recomputed time / fuel / heat vs the solver's epigraph values
 BOUND_TOL = 1e-5  # relative slack allowed on bounds
+POWER_TOL = 1e-4  # relative objective change that ends the exact-power iteration
+POWER_MAX_ITER = 25
 
 
 @dataclass
@@ -74,19 +77,48 @@ def plan_on_grid(grid: Grid, params: Params, slip: model.Sideslip | None = None,
                  started: float | None = None) -> Plan:
     """Solve, verify and post-process on a prepared grid with a fixed sideslip (default 0)."""
     started = time.perf_counter() if started is None else started
-    pl = params.planner
     slip = model.Sideslip.zero(grid.n_points) if slip is None else slip
     effort = model.effort_map(grid.curvature, grid.curvature_rate, slip, params.aircraft)
-    sol = solve(grid, effort, params, pl.epsilon, pl.heat_limit)
+    sol, iterations, change = solve_with_power_model(grid, effort, params)
     if sol.status in ("infeasible", "infeasible_inaccurate"):
         raise InfeasibleError(diagnose_infeasible(grid, effort, params, sol.status))
     if sol.status != "optimal":
         raise VerificationError(f"solver stopped with status {sol.status}; no plan published")
     plan = _post_process(grid, params, slip, sol)
     verify(plan, sol)
+    plan.summary["power_iterations"] = iterations
+    plan.summary["power_objective_change"] = change
     plan.summary["solve_time_s"] = sol.solve_time
     plan.summary["wall_time_s"] = time.perf_counter() - started
     return plan
+
+
+def solve_with_power_model(grid: Grid, effort: model.EffortMap, params: Params):
+    """Solve with the configured power model; returns (solution, iterations, last change).
+
+    `line`: the paper's eq. (28), one solve. `exact`: eq. (12) by sequential convex
+    programming (convex-concave procedure): the line's speeds are the first guess, then each
+    solve uses the tangent of the exact limit at the previous speeds. Every tangent solve
+    respects eq. (12) exactly and the objective falls monotonically; it stops when it changes
+    by less than POWER_TOL (relative). Each iterate is a global optimum for its tangents.
+    """
+    pl = params.planner
+    sol = solve(grid, effort, params, pl.epsilon, pl.heat_limit)
+    if pl.power_model == "line":
+        return sol, 1, 0.0
+    b_hat = sol.b if sol.status == "optimal" else grid.speed_limit**2
+    previous, change = np.inf, np.inf
+    solve_time = 0.0
+    for iteration in range(1, POWER_MAX_ITER + 1):
+        sol = solve(grid, effort, params, pl.epsilon, pl.heat_limit, tangent_at=b_hat)
+        solve_time += sol.solve_time
+        if sol.status != "optimal":
+            return sol, iteration, change
+        change = abs(previous - sol.objective) / abs(sol.objective)
+        if change <= POWER_TOL:
+            break
+        previous, b_hat = sol.objective, np.maximum(sol.b, 1e-6)
+    return dataclasses.replace(sol, solve_time=solve_time), iteration, float(change)
 
 
 def _post_process(grid: Grid, params: Params, slip: model.Sideslip, sol) -> Plan:
@@ -96,7 +128,9 @@ def _post_process(grid: Grid, params: Params, slip: model.Sideslip, sol) -> Plan
     t = np.concatenate([[0.0], np.cumsum(dt)])
     f_l, f_r = model.main_gear_forces(grid.curvature, slip, ac)
     delta = model.steering_angle(sol.nose_force, grid.curvature, slip, ac)
-    p_l, p_r = model.motor_power(sol.torque_l, v, ac), model.motor_power(sol.torque_r, v, ac)
+    w_l, w_r = model.wheel_speed_factors(grid.curvature, ac)  # true wheel speeds for power
+    p_l = model.motor_power(sol.torque_l, v * w_l, ac)
+    p_r = model.motor_power(sol.torque_r, v * w_r, ac)
     flow = model.fuel_flow(sol.torque_l, sol.torque_r, v, ac, apu)
     temp_l = model.temperature(sol.torque_l, dt, mo)
     temp_r = model.temperature(sol.torque_r, dt, mo)
@@ -162,8 +196,12 @@ def verify(plan: Plan, sol) -> None:
     line = mo.torque_max - mo.power_slope * (plan.v**2 - mo.power_knee)
     if np.any(tq > mo.torque_max * (1 + BOUND_TOL)):
         problems.append("torque bound (11) violated")
-    if np.any(tq > line + mo.torque_max * BOUND_TOL):
+    if p.planner.power_model == "line" and np.any(tq > line + mo.torque_max * BOUND_TOL):
         problems.append("power line (28) violated")
+    if p.planner.power_model == "exact":
+        power = np.maximum(np.abs(plan.power_left), np.abs(plan.power_right))
+        if power.max() > mo.power_max * (1 + 1e-4):
+            problems.append(f"power bound (12) violated: {power.max() / 1e3:.1f} kW")
     if np.any(np.abs(plan.nose_gear_force) > ac.nose_force_max * (1 + BOUND_TOL)):
         problems.append("nose-gear force bound violated")
     if np.any(plan.v > g.speed_limit * (1 + BOUND_TOL)):

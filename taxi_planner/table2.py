@@ -2,7 +2,7 @@
 
 The route, the missing parameters and the heat budget were calibrated so that T gives
 621.3 s and 17.9 kg and HT gives 654.3 s (README, "Calibration"); C and HC are predictions.
-Table II pins the paper's cornering model.
+Table II pins the paper's cornering model and its power line (28).
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ SETUPS = (
 
 def table2(params: Params | None = None) -> list[dict]:
     """One row per setup with the planned time and fuel beside the paper's."""
-    params = (params or Params()).replace("planner", cornering_model="paper")
+    params = (params or Params()).replace("planner", cornering_model="paper", power_model="line")
     route = load_route("reference")
     rows = []
     for name, eps, heat, (paper_t, paper_f) in SETUPS:

@@ -17,7 +17,7 @@ def test_straight_line_bang_bang_closed_form():
     """Time-optimal on a straight with only the torque bound active: accelerate at
     (2 T_max / R_R - F_r) / m, brake at (2 T_max / R_R + F_r) / m."""
     p = Params().replace("motor", power_slope=0.0).replace(
-        "planner", epsilon=1.0, ds_straight=2.0, ds_curve=2.0)
+        "planner", epsilon=1.0, ds_straight=2.0, ds_curve=2.0, power_model="line")
     length = 300.0
     plan = plan_route(RouteInput(np.array([0.0, length]), np.zeros(2), "line"), p)
     ac, mo, pl = p.aircraft, p.motor, p.planner
@@ -33,12 +33,29 @@ def test_straight_line_bang_bang_closed_form():
     np.testing.assert_allclose(plan.torque_left, plan.torque_right, atol=1e-3 * mo.torque_max)
 
 
-def test_time_optimal_matches_toppra(reference_route, plan_T):
-    grid = plan_T.grid
+def test_time_optimal_matches_toppra(reference_route):
+    """toppra takes constraints linear in (u, x): the paper's power line (28)."""
+    plan = plan_route(reference_route, Params().replace("planner", epsilon=1.0,
+                                                        power_model="line"))
+    grid = plan.grid
     effort = model.effort_map(grid.curvature, grid.curvature_rate,
-                              model.Sideslip.zero(grid.n_points), plan_T.params.aircraft)
-    t_toppra, _ = toppra_time(grid, effort, plan_T.params)
-    assert plan_T.summary["travel_time_s"] == pytest.approx(t_toppra, rel=5e-3)
+                              model.Sideslip.zero(grid.n_points), plan.params.aircraft)
+    t_toppra, _ = toppra_time(grid, effort, plan.params)
+    assert plan.summary["travel_time_s"] == pytest.approx(t_toppra, rel=5e-3)
+
+
+def test_exact_power_model_respects_eq_12(reference_route, plan_T):
+    """The exact model keeps |T| omega <= P_max with the true wheel speeds; the paper's
+    line is optimistic between its points (model notes 7), so it is faster but over-asks."""
+    p_max = plan_T.params.motor.power_max
+    assert plan_T.summary["max_motor_power_w"] <= p_max * (1 + 1e-4)
+    assert plan_T.summary["max_motor_power_w"] > 0.95 * p_max  # and the limit is used
+    assert 2 <= plan_T.summary["power_iterations"] <= 25
+    assert plan_T.summary["power_objective_change"] <= 1e-4
+    line = plan_route(reference_route, Params().replace("planner", epsilon=1.0,
+                                                        power_model="line"))
+    assert line.summary["max_motor_power_w"] > 1.2 * p_max
+    assert line.summary["travel_time_s"] < plan_T.summary["travel_time_s"]
 
 
 def test_pareto_consistency(reference_route, plan_T, plan_C, plan_HT, plan_HC):
