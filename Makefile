@@ -13,15 +13,14 @@ $(STAMP): setup.py package.xml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	mkdir -p out
-	$(BIN)/taxi-plan plan reference --plot out/reference_plan.png
+	$(BIN)/taxi-demo --route reference
 
 test: $(STAMP)
-	$(BIN)/ruff check taxi_planner test benchmarks
+	$(BIN)/ruff check taxi_planner test benchmarks launch
 	$(BIN)/python -m pytest -q test
 
 lint: $(STAMP)
-	$(BIN)/ruff check taxi_planner test benchmarks
+	$(BIN)/ruff check taxi_planner test benchmarks launch
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_plan.py

@@ -37,7 +37,10 @@ setup(
     entry_points={
         "console_scripts": [
             "taxi-plan = taxi_planner.cli:main",
+            "taxi-demo = taxi_planner.ros.demo:main",
             "planner = taxi_planner.ros.planner_node:main",
+            "mock_aircraft = taxi_planner.ros.mock_aircraft_node:main",
+            "route_publisher = taxi_planner.ros.route_publisher_node:main",
         ],
     },
 )

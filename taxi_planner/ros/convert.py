@@ -9,13 +9,17 @@ from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ..errors import InputError
 from ..plan import Plan, resample
 from ..routes import RouteInput
+from ..tracking import Reference
 
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 JOINTS = ("path", "left_main_gear_motor", "right_main_gear_motor", "nose_gear")
 STATUS_NAME = "taxi_planner: plan"
 
@@ -110,3 +114,15 @@ def plan_status(stamp, plan: Plan | None = None, error: str | None = None) -> Di
         }
         st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
     return DiagnosticArray(status=[st], header=Header(stamp=stamp))
+
+
+def setpoints_to_reference(msg: JointTrajectory) -> Reference:
+    """The tracking reference from a setpoints message (joint layout as published)."""
+    if list(msg.joint_names) != list(JOINTS) or len(msg.points) < 2:
+        raise InputError("setpoints: expected the taxi_planner joint layout and >= 2 points")
+    t = np.array([p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in msg.points])
+    pos = np.array([p.positions for p in msg.points])
+    vel = np.array([p.velocities for p in msg.points])
+    eff = np.array([p.effort for p in msg.points])
+    return Reference(t=t, s=pos[:, 0], v=vel[:, 0], torque_l=eff[:, 1], torque_r=eff[:, 2],
+                     steering=pos[:, 3])

@@ -7,8 +7,6 @@ it and only the newest route's plan is published.
 
 from __future__ import annotations
 
-import dataclasses
-import math
 import threading
 
 import rclpy
@@ -17,44 +15,19 @@ from nav_msgs.msg import Path
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from trajectory_msgs.msg import JointTrajectory
 
 from ..errors import InfeasibleError, InputError, VerificationError
-from ..params import NODE_NAME, SECTIONS, Params, check_consistency, check_value, field_meta
+from ..params import NODE_NAME, Params
 from ..plan import plan_route
-from .convert import path_to_route, plan_status, plan_to_setpoints, plan_to_speed_profile
-
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
-NULL = "null"  # rcl's params-file parser reads YAML null as this string
-
-
-def _descriptor(section: str, key: str) -> ParameterDescriptor:
-    meta = field_meta(section, key)
-    text = f"{meta['doc']} [{meta['unit']}] ({meta['source']})"
-    if meta["nullable"]:
-        return ParameterDescriptor(description=text + "; 'null' for none", dynamic_typing=True)
-    desc = ParameterDescriptor(description=text)
-    if meta["lo"] is not None and math.isfinite(meta["hi"]):
-        desc.floating_point_range = [FloatingPointRange(from_value=float(meta["lo"]),
-                                                        to_value=float(meta["hi"]))]
-    return desc
-
-
-def _from_ros(value):
-    return None if value == NULL else value
+from .convert import LATCHED, path_to_route, plan_status, plan_to_setpoints, plan_to_speed_profile
+from .parameters import declare_core_parameters, read_params, validate_changes
 
 
 class PlannerNode(Node):
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        defaults = Params()
-        for section in SECTIONS:
-            for f in dataclasses.fields(SECTIONS[section]):
-                value = getattr(getattr(defaults, section), f.name)
-                self.declare_parameter(f"{section}.{f.name}", NULL if value is None else value,
-                                       _descriptor(section, f.name))
+        declare_core_parameters(self)
         self.declare_parameter("output_period", 0.5, ParameterDescriptor(
             description="setpoint time step [s]",
             floating_point_range=[FloatingPointRange(from_value=0.01, to_value=10.0)]))
@@ -74,26 +47,10 @@ class PlannerNode(Node):
         self._worker.start()
 
     def params(self) -> Params:
-        data = {s: {f.name: _from_ros(self.get_parameter(f"{s}.{f.name}").value)
-                    for f in dataclasses.fields(SECTIONS[s])} for s in SECTIONS}
-        return Params(**{s: SECTIONS[s](**v) for s, v in data.items()})
+        return read_params(self)
 
     def _validate(self, changes) -> SetParametersResult:
-        current = self.params().to_dict()
-        try:
-            for p in changes:
-                if p.name in ("output_period", "frame_id"):
-                    continue
-                section, key = p.name.split(".", 1)
-                value = _from_ros(p.value)
-                if isinstance(value, int) and not isinstance(value, bool):
-                    value = float(value)
-                check_value(section, key, value)
-                current[section][key] = value
-            check_consistency(Params(**{s: SECTIONS[s](**v) for s, v in current.items()}))
-        except (InputError, ValueError, TypeError) as exc:
-            return SetParametersResult(successful=False, reason=str(exc))
-        return SetParametersResult(successful=True)
+        return validate_changes(self, changes)
 
     def _on_route(self, msg: Path) -> None:
         with self._lock:
