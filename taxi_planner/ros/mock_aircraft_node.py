@@ -10,11 +10,9 @@ from __future__ import annotations
 import math
 import time
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import Temperature
 from std_msgs.msg import Float64
@@ -25,6 +23,7 @@ from ..geometry import SmoothPath
 from ..tracking import MockAircraft
 from .convert import LATCHED, path_to_route, setpoints_to_reference
 from .parameters import declare_core_parameters, read_params, validate_changes
+from .runner import run_node
 
 SECTIONS = ("aircraft", "motor", "apu")
 TICK = 0.02  # s of wall time per timer tick
@@ -134,15 +133,7 @@ class MockAircraftNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = MockAircraftNode()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(MockAircraftNode, args)
 
 
 if __name__ == "__main__":

@@ -9,11 +9,9 @@ from __future__ import annotations
 
 import threading
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from trajectory_msgs.msg import JointTrajectory
 
@@ -22,6 +20,7 @@ from ..params import NODE_NAME, Params
 from ..plan import plan_route
 from .convert import LATCHED, path_to_route, plan_status, plan_to_setpoints, plan_to_speed_profile
 from .parameters import declare_core_parameters, read_params, validate_changes
+from .runner import run_node
 
 
 class PlannerNode(Node):
@@ -45,6 +44,9 @@ class PlannerNode(Node):
         self._closing = False
         self._worker = threading.Thread(target=self._work, daemon=True)
         self._worker.start()
+        self.get_logger().info(
+            f"ready: waiting for routes (frame {self.get_parameter('frame_id').value}, "
+            f"output_period {self.get_parameter('output_period').value} s)")
 
     def params(self) -> Params:
         return read_params(self)
@@ -112,15 +114,7 @@ class PlannerNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = PlannerNode()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(PlannerNode, args)
 
 
 if __name__ == "__main__":

@@ -5,17 +5,13 @@ Parameter `route`: `reference`, a .csv (x,y in m) or a .geojson (lon/lat), as fo
 
 from __future__ import annotations
 
-import sys
-
-import rclpy
 from nav_msgs.msg import Path
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
-from ..errors import InputError
 from ..routes import load_route
 from .convert import LATCHED, route_to_path
+from .runner import run_node
 
 
 class RoutePublisherNode(Node):
@@ -34,20 +30,7 @@ class RoutePublisherNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    try:
-        node = RoutePublisherNode()
-    except InputError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
-        sys.exit(2)
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(RoutePublisherNode, args)
 
 
 if __name__ == "__main__":
