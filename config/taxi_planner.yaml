@@ -38,5 +38,9 @@ taxi_planner:
       curve_radius: 5000.0             # m, below this a point is "curve"
       speed_limit_straight: 15.43      # m/s (30 kt)
       lateral_acceleration_max: 1.0    # m/s^2
+      speed_limit_turn_90: 5.14        # m/s (10 kt) in a 90 deg corner of a filleted route
+      smoothing: auto                  # fillet, spline, or auto (spline if no vertex turns > 2 deg)
+      min_turn_radius: 4.0             # m, smallest fillet radius
+      max_deviation: 5.0               # m, largest distance from the route polyline
       cornering_model: paper
       power_model: exact               # exact eq. (12) by sequential tangents, or line (eq. 28)

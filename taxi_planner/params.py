@@ -20,6 +20,7 @@ from .errors import InputError
 NODE_NAME = "taxi_planner"
 CORNERING_MODELS = ("paper",)
 POWER_MODELS = ("exact", "line")
+SMOOTHING = ("auto", "fillet", "spline")
 
 
 def _p(default, unit, lo, hi, doc, source, *, lo_open=False, nullable=False, choices=None):
@@ -124,6 +125,19 @@ class Planner:
     lateral_acceleration_max: float = _p(1.0, "m/s^2", 0.0, 20.0, "lateral acceleration limit: "
                                          "v <= sqrt(a_lat/|kappa|)", "chosen: 0.1 g comfort",
                                          lo_open=True)
+    speed_limit_turn_90: float = _p(5.14, "m/s", 0.0, 100.0, "speed limit in a 90 deg corner; "
+                                    "corners of angle A get straight + (this - straight) * "
+                                    "min(A / 90 deg, 1)", "10 kt company rule (notes 8)",
+                                    lo_open=True)
+    smoothing: str = _p("auto", "", None, None, "route points: fillet the corners of a "
+                        "polyline, spline through points that already sample a smooth curve, "
+                        "or auto: spline if no vertex turns more than 2 deg, else fillet",
+                        "chosen", choices=SMOOTHING)
+    min_turn_radius: float = _p(4.0, "m", 0.0, 1e4, "smallest fillet radius", "A320 CG turn "
+                                "radius at 75 deg nose-wheel steering, about 4.2 m",
+                                lo_open=True)
+    max_deviation: float = _p(5.0, "m", 0.0, 1e3, "largest distance of the smoothed path from "
+                              "the route polyline", "issue 4: stay on the taxiway", lo_open=True)
     cornering_model: str = _p("paper", "", None, None, "cornering model", "paper, or "
                               "model notes 4", choices=CORNERING_MODELS)
     power_model: str = _p("exact", "", None, None, "motor power limit: exact eq. (12) by "

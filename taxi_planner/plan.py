@@ -15,9 +15,10 @@ import numpy as np
 from . import model
 from .diagnose import diagnose_infeasible
 from .errors import InfeasibleError, VerificationError
-from .geometry import Grid, SmoothPath, build_grid
+from .geometry import Grid
 from .optimize import solve
 from .params import Params
+from .route_grid import prepare_route
 from .routes import RouteInput
 
 REL_TOL = 1e-4  # recomputed time / fuel / heat vs the solver's epigraph values
@@ -235,9 +236,13 @@ def resample(plan: Plan, period: float) -> dict[str, np.ndarray]:
     return out
 
 
-def plan_route(route: RouteInput, params: Params, limit_at=None) -> Plan:
+def plan_route(route: RouteInput, params: Params) -> Plan:
     """Route vertices in, verified plan out (wall time counted from here)."""
     started = time.perf_counter()
-    path = SmoothPath(route.x, route.y, route.where)
-    grid = build_grid(path, params.planner, limit_at)
-    return plan_on_grid(grid, params, started=started)
+    prepared = prepare_route(route, params.planner)
+    plan = plan_on_grid(prepared.grid, params, started=started)
+    if prepared.smoothed is not None:
+        plan.summary["smoothing_max_deviation_m"] = prepared.smoothed.max_deviation
+        plan.summary["min_fillet_radius_m"] = min((c[3] for c in prepared.smoothed.corners),
+                                                  default=None)
+    return plan

@@ -29,6 +29,8 @@ class RouteInput:
     y: np.ndarray
     where: str
     times: np.ndarray | None = None  # s, per vertex, for recorded tracks
+    speed_limit: np.ndarray | None = None  # m/s per vertex, to the next vertex; nan = none
+    smooth: bool = False  # True where the points already sample a smooth path
 
 
 def lonlat_to_local(lon, lat, lon0: float, lat0: float) -> tuple[np.ndarray, np.ndarray]:
@@ -51,7 +53,7 @@ def load_route(spec: str) -> RouteInput:
     """`reference`, a .csv file with header x,y, or a .geojson LineString in lon/lat."""
     if spec == "reference":
         x, y = ReferenceRoute().points()
-        return RouteInput(x, y, "reference")
+        return RouteInput(x, y, "reference", smooth=True)
     path = Path(spec)
     suffix = path.suffix.lower()
     if suffix not in (".csv", ".geojson", ".json"):
@@ -70,17 +72,29 @@ def _read_csv(text: str, where: str) -> RouteInput:
     header = [h.strip().lower() for h in rows[0]]
     if "x" not in header or "y" not in header:
         raise InputError(f"{where}: line 1: header must name columns x,y (got {','.join(header)})")
-    ix, iy = header.index("x"), header.index("y")
-    xs, ys = [], []
+    cols = [header.index("x"), header.index("y")]
+    has_limit = "speed_limit" in header
+    if has_limit:
+        cols.append(header.index("speed_limit"))
+    values = []
     for line, row in enumerate(rows[1:], start=2):
         if not row or all(not c.strip() for c in row):
             continue
         try:
-            xs.append(float(row[ix]))
-            ys.append(float(row[iy]))
+            values.append([float(row[i]) if row[i].strip() else np.nan for i in cols])
         except (ValueError, IndexError):
             raise InputError(f"{where}: line {line}: x,y must be numbers (got {row})") from None
-    return RouteInput(np.array(xs), np.array(ys), where)
+    arr = np.array(values, dtype=float).reshape(-1, len(cols))
+    limit = _check_limits(arr[:, 2], where) if has_limit else None
+    return RouteInput(arr[:, 0], arr[:, 1], where, speed_limit=limit)
+
+
+def _check_limits(limit: np.ndarray, where: str) -> np.ndarray:
+    bad = np.isfinite(limit) & ~(limit > 0)
+    if bad.any():
+        raise InputError(f"{where}: pose {int(np.argmax(bad))}: speed limit "
+                         f"{limit[np.argmax(bad)]} must be positive (m/s)")
+    return limit
 
 
 def _read_geojson(text: str, where: str) -> RouteInput:
@@ -88,42 +102,59 @@ def _read_geojson(text: str, where: str) -> RouteInput:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
         raise InputError(f"{where}: line {exc.lineno}: invalid JSON ({exc.msg})") from None
-    feature = _first_line_feature(doc, where)
-    geom = feature.get("geometry") or {}
-    coords = geom.get("coordinates")
-    if geom.get("type") == "MultiLineString" and isinstance(coords, list):
-        coords = [pt for part in coords for pt in part]
-    try:
-        arr = np.array(coords, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{where}: geometry.coordinates must be [lon, lat] pairs") from None
-    if arr.ndim != 2 or arr.shape[1] < 2 or arr.shape[0] == 0:
-        raise InputError(f"{where}: geometry.coordinates must be a list of [lon, lat] pairs")
+    coords, limits, times = [], [], []
+    features = _line_features(doc, where)
+    for k, feature in enumerate(features):
+        key = f"features[{k}]" if len(features) > 1 else "geometry"
+        geom = feature.get("geometry") or {}
+        parts = geom.get("coordinates")
+        if geom.get("type") == "LineString":
+            parts = [parts]
+        try:
+            arr = np.concatenate([np.array(p, dtype=float).reshape(-1, np.shape(p)[-1])
+                                  for p in parts])[:, :2]
+        except (TypeError, ValueError, IndexError):
+            raise InputError(f"{where}: {key}.coordinates must be [lon, lat] pairs") from None
+        props = feature.get("properties") or {}
+        per_vertex = props.get("speed_limits")
+        if per_vertex is not None:
+            lim = np.array([np.nan if v is None else v for v in per_vertex], dtype=float)
+            if lim.size != len(arr):
+                raise InputError(f"{where}: {key}.properties.speed_limits has {lim.size} "
+                                 f"entries for {len(arr)} vertices")
+        else:
+            lim = np.full(len(arr), float(props.get("speed_limit") or np.nan))
+        coords.append(arr)
+        limits.append(lim)
+        if props.get("times_s") is not None:
+            times.append(np.asarray(props["times_s"], dtype=float))
+    arr = np.concatenate(coords)
     lon, lat = arr[:, 0], arr[:, 1]
     bad = ~(np.isfinite(lon) & np.isfinite(lat)) | (np.abs(lat) > 90) | (np.abs(lon) > 180)
     if bad.any():
         raise InputError(f"{where}: pose {int(np.argmax(bad))} is not a valid lon/lat")
     x, y = lonlat_to_local(lon, lat, lon[0], lat[0])
-    times = (feature.get("properties") or {}).get("times_s")
-    if times is not None:
-        times = np.asarray(times, dtype=float)
-        if times.shape != lon.shape:
-            raise InputError(f"{where}: properties.times_s has {times.size} entries for "
-                             f"{lon.size} vertices")
-    return RouteInput(x, y, where, times)
+    stamp = np.concatenate(times) if times else None
+    if stamp is not None and stamp.shape != lon.shape:
+        raise InputError(f"{where}: properties.times_s has {stamp.size} entries for "
+                         f"{lon.size} vertices")
+    limit = _check_limits(np.concatenate(limits), where)
+    return RouteInput(x, y, where, stamp, limit if np.isfinite(limit).any() else None)
 
 
-def _first_line_feature(doc, where: str) -> dict:
+def _line_features(doc, where: str) -> list[dict]:
     if not isinstance(doc, dict):
         raise InputError(f"{where}: not a GeoJSON object")
     kind = doc.get("type")
+    lines = ("LineString", "MultiLineString")
     if kind == "FeatureCollection":
-        for feature in doc.get("features") or []:
-            if (feature.get("geometry") or {}).get("type") in ("LineString", "MultiLineString"):
-                return feature
-        raise InputError(f"{where}: features: no LineString feature")
-    if kind == "Feature":
-        return doc
-    if kind in ("LineString", "MultiLineString"):
-        return {"geometry": doc}
+        found = [f for f in doc.get("features") or []
+                 if isinstance(f, dict) and (f.get("geometry") or {}).get("type") in lines]
+        if not found:
+            raise InputError(f"{where}: features: no LineString feature")
+        return found
+    if kind == "Feature" and (doc.get("geometry") or {}).get("type") in lines:
+        return [doc]
+    if kind in lines:
+        return [{"geometry": doc}]
     raise InputError(f"{where}: type: expected a LineString, Feature or FeatureCollection")
