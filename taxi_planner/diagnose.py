@@ -96,3 +96,21 @@ def diagnose_infeasible(grid: Grid, effort: EffortMap, params: Params, status: s
 def _plan_heat(grid: Grid, sol) -> float:
     dt = interval_times(grid.s, np.sqrt(np.maximum(sol.b, 0)))
     return max(heat_integral(sol.torque_l, dt), heat_integral(sol.torque_r, dt))
+
+
+def diagnose_slack(grid: Grid, effort: EffortMap, params: Params, sol) -> str:
+    """Where an elastic (sideslip) plan still needed to exceed a bound, and which."""
+    mo, ac = params.motor, params.aircraft
+    i = int(np.argmax(sol.slack))
+    kappa = grid.curvature[i]
+    place = (f"turn at s = {grid.s[i]:,.0f} m (R = {1 / abs(kappa):,.0f} m)" if kappa != 0
+             else f"straight at s = {grid.s[i]:,.0f} m")
+    v = np.sqrt(max(sol.b[i], 0.0))
+    torque = max(abs(sol.torque_l[i]), abs(sol.torque_r[i]))
+    if abs(sol.nose_force[i]) / ac.nose_force_max >= torque / mo.torque_max:
+        need = (f"nose-gear force {abs(sol.nose_force[i]) / 1e3:.1f} kN > "
+                f"{ac.nose_force_max / 1e3:.1f} kN")
+    else:
+        need = (f"motor torque {torque / 1e3:.1f} kN m > its limit at {v:.1f} m/s")
+    return (f"infeasible: {place} needs {need} at {v:.1f} m/s with the sideslip model "
+            f"(no self-consistent sideslip within the limits)")

@@ -112,6 +112,33 @@ class SmoothPath:
         return dict(s=self._s, **self.sample(self._s))
 
 
+class ProfilePath:
+    """A path known exactly by samples of position, heading and (piecewise-linear) curvature,
+    as from the corner smoother; the same interface as SmoothPath."""
+
+    def __init__(self, s, x, y, heading, curvature, where: str = "route"):
+        self._s, self._x, self._y = np.asarray(s), np.asarray(x), np.asarray(y)
+        self._heading, self._kappa = np.asarray(heading), np.asarray(curvature)
+        self._rate = np.gradient(self._kappa, self._s)
+        self.where = where
+
+    @property
+    def length(self) -> float:
+        return float(self._s[-1])
+
+    def sample(self, s: np.ndarray) -> dict[str, np.ndarray]:
+        def at(a):
+            return np.interp(s, self._s, a)
+
+        mid = np.interp(s, 0.5 * (self._s[1:] + self._s[:-1]), np.diff(self._kappa)
+                        / np.diff(self._s))
+        return dict(x=at(self._x), y=at(self._y), heading=at(self._heading),
+                    curvature=at(self._kappa), curvature_rate=mid)
+
+    def table(self) -> dict[str, np.ndarray]:
+        return dict(s=self._s, **self.sample(self._s))
+
+
 def grid_nodes(s_table: np.ndarray, curved: np.ndarray, ds_straight: float,
                ds_curve: float) -> np.ndarray:
     """Grid nodes: runs of curved / straight table points split evenly at ds_curve / ds_straight."""
@@ -138,7 +165,7 @@ def speed_limits(curvature: np.ndarray, planner: Planner,
     return limit
 
 
-def build_grid(path: SmoothPath, planner: Planner, limit_at=None) -> Grid:
+def build_grid(path: SmoothPath | ProfilePath, planner: Planner, limit_at=None) -> Grid:
     """Resample the path onto the paper's grid (ds_curve in curves, ds_straight on straights).
 
     limit_at, if given, maps arc lengths (m) to extra speed limits (m/s), e.g. from the route.

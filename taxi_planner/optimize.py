@@ -43,6 +43,7 @@ class Solution:
     heat: tuple[float, float]  # N^2 m^2 s, solver's (left, right); nan if not modelled
     solve_time: float  # s, Clarabel's own time
     setup_time: float  # s, building and compiling the problem
+    slack: np.ndarray | None = None  # elastic mode: bound violation per point (of T_max, F_max)
 
 
 def _rotated_soc(x: cp.Expression, y: cp.Expression, *z: cp.Expression) -> cp.Constraint:
@@ -63,11 +64,16 @@ def power_tangent(b_hat: np.ndarray, wheel_factor: np.ndarray, params: Params):
 
 
 def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
-          heat_limit: float | None, tangent_at: np.ndarray | None = None) -> Solution:
+          heat_limit: float | None, tangent_at: np.ndarray | None = None,
+          elastic: float | None = None) -> Solution:
     """Solve eq. (33) on the grid with objective eps*C_T + (1-eps)*C_F.
 
     tangent_at: None applies the paper's power line (28); an array of b (m^2/s^2) per node
     applies the tangent of the exact power limit (12) there instead, for each wheel.
+    elastic: if given, every effort bound may be exceeded by a slack sigma >= 0 per point
+    (in units of T_max and F_yf,max) at a cost of `elastic` per unit in the scaled objective
+    (an exact L1 penalty: zero slack whenever the hard problem is feasible and the weight is
+    large enough). The solution's `slack` reports it.
     """
     t0 = time.perf_counter()
     ac, mo, apu, pl = params.aircraft, params.motor, params.apu, params.planner
@@ -82,6 +88,7 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     c = cp.Variable(n, name="sqrt_b")  # c <= sqrt(b) / v_ref
     d = cp.Variable(n - 1, name="inv_speed")  # d >= v_ref / (sqrt b_i + sqrt b_i+1)
     b = b_ref * bt
+    sigma = cp.Variable(n, nonneg=True, name="slack") if elastic is not None else 0.0
 
     def affine(col: int) -> cp.Expression:
         return (cp.multiply(effort.A[:, col], a) + cp.multiply(effort.B[:, col], b)
@@ -99,8 +106,8 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
         bt <= grid.speed_limit**2 / b_ref,
         bt[0] == pl.start_speed**2 / b_ref,
         bt[-1] == pl.end_speed**2 / b_ref,
-        # eq. (11) torque bounds and the nose-gear bound
-        cp.abs(tl) <= 1, cp.abs(tr) <= 1, cp.abs(f) <= 1,
+        # eq. (11) torque bounds and the nose-gear bound (elastic: plus slack)
+        cp.abs(tl) <= 1 + sigma, cp.abs(tr) <= 1 + sigma, cp.abs(f) <= 1 + sigma,
         # eq. (30) epigraphs: c^2 <= b, d (c_i + c_i+1) >= 1
         _rotated_soc(bt, np.ones(n), c),
         _rotated_soc(d, c[:-1] + c[1:], np.ones(n - 1)),
@@ -108,12 +115,12 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     if tangent_at is None:
         # eq. (28) power line, applied to driving and braking as in (33)
         power_line = 1 - mo.power_slope * (b - mo.power_knee) / t_ref
-        cons += [cp.abs(tl) <= power_line, cp.abs(tr) <= power_line]
+        cons += [cp.abs(tl) <= power_line + sigma, cp.abs(tr) <= power_line + sigma]
     else:
         # eq. (12) with the wheel speeds (1 -/+ a kappa) v / R_R, as tangents at tangent_at
         for tt, factor in zip((tl, tr), wheel_speed_factors(grid.curvature, ac)):
             t0, k = power_tangent(tangent_at, factor, params)
-            cons.append(cp.abs(tt) <= (t0 - cp.multiply(k, b - tangent_at)) / t_ref)
+            cons.append(cp.abs(tt) <= (t0 - cp.multiply(k, b - tangent_at)) / t_ref + sigma)
 
     travel_time = 2 * (ds @ d) / v_ref  # eq. (30)
     fuel_terms = epsilon < 1
@@ -142,7 +149,8 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     # Trapezoidal collocation leaves an odd-even mode in a (only a_i + a_i+1 is fixed) that a
     # linear cost does not see; a tiny total-variation term on a picks the smooth optimum.
     smoothing = SMOOTHING * cp.norm1(cp.diff(a))
-    problem = cp.Problem(cp.Minimize(objective / cost_scale + smoothing), cons)
+    penalty = elastic * cp.sum(sigma) if elastic is not None else 0.0
+    problem = cp.Problem(cp.Minimize(objective / cost_scale + smoothing + penalty), cons)
     problem.solve(solver=cp.CLARABEL, verbose=VERBOSE, **SOLVER_OPTS)
     stats = problem.solver_stats
     setup = time.perf_counter() - t0 - float(stats.solve_time or 0.0)
@@ -156,4 +164,5 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
         status=status, objective=float(objective.value), b=b.value, a=a.value,
         torque_l=t_ref * tl.value, torque_r=t_ref * tr.value, nose_force=f_ref * f.value,
         travel_time=float(travel_time.value), drive_fuel=float(drive_fuel.value), heat=heat,
-        solve_time=float(stats.solve_time or 0.0), setup_time=setup)
+        solve_time=float(stats.solve_time or 0.0), setup_time=setup,
+        slack=None if elastic is None else np.maximum(sigma.value, 0.0))

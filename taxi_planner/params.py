@@ -18,7 +18,7 @@ import yaml
 from .errors import InputError
 
 NODE_NAME = "taxi_planner"
-CORNERING_MODELS = ("paper",)
+CORNERING_MODELS = ("paper", "sideslip")
 POWER_MODELS = ("exact", "line")
 SMOOTHING = ("auto", "fillet", "spline")
 
@@ -138,8 +138,9 @@ class Planner:
                                 lo_open=True)
     max_deviation: float = _p(5.0, "m", 0.0, 1e3, "largest distance of the smoothed path from "
                               "the route polyline", "issue 4: stay on the taxiway", lo_open=True)
-    cornering_model: str = _p("paper", "", None, None, "cornering model", "paper, or "
-                              "model notes 4", choices=CORNERING_MODELS)
+    cornering_model: str = _p("paper", "", None, None, "cornering model: sideslip "
+                              "(prescribed, physically consistent beta) or the paper's "
+                              "zero sideslip", "model notes 3-4", choices=CORNERING_MODELS)
     power_model: str = _p("exact", "", None, None, "motor power limit: exact eq. (12) by "
                           "sequential tangents, or the paper's line eq. (28)", "model notes 7",
                           choices=POWER_MODELS)

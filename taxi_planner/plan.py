@@ -13,18 +13,22 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import model
-from .diagnose import diagnose_infeasible
+from .diagnose import diagnose_infeasible, diagnose_slack
 from .errors import InfeasibleError, VerificationError
 from .geometry import Grid
 from .optimize import solve
 from .params import Params
 from .route_grid import prepare_route
 from .routes import RouteInput
+from .sideslip import initial_speeds, sideslip_from_speeds
 
 REL_TOL = 1e-4  # recomputed time / fuel / heat vs the solver's epigraph values
 BOUND_TOL = 1e-5  # relative slack allowed on bounds
-POWER_TOL = 1e-4  # relative objective change that ends the exact-power iteration
-POWER_MAX_ITER = 25
+SEQ_TOL = 1e-4  # relative objective change that ends the sequential iteration
+BETA_TOL = 1e-4  # rad, sideslip change that ends it
+SEQ_MAX_ITER = 30
+ELASTIC_WEIGHT = 100.0  # per unit of bound violation, in the scaled objective (about 1)
+SLACK_TOL = 1e-6  # a sideslip plan is accepted only with slack below this
 
 
 @dataclass
@@ -74,52 +78,74 @@ class Plan:
                 "grid": self.grid.to_dict(), "solution": self.solution_dict()}
 
 
-def plan_on_grid(grid: Grid, params: Params, slip: model.Sideslip | None = None,
-                 started: float | None = None) -> Plan:
-    """Solve, verify and post-process on a prepared grid with a fixed sideslip (default 0)."""
+def plan_on_grid(grid: Grid, params: Params, started: float | None = None) -> Plan:
+    """Solve, verify and post-process on a prepared grid."""
     started = time.perf_counter() if started is None else started
-    slip = model.Sideslip.zero(grid.n_points) if slip is None else slip
-    effort = model.effort_map(grid.curvature, grid.curvature_rate, slip, params.aircraft)
-    sol, iterations, change = solve_with_power_model(grid, effort, params)
+    sol, slip, effort, info = solve_sequential(grid, params)
     if sol.status in ("infeasible", "infeasible_inaccurate"):
         raise InfeasibleError(diagnose_infeasible(grid, effort, params, sol.status))
+    if sol.status == "optimal" and sol.slack is not None and sol.slack.max() > SLACK_TOL:
+        raise InfeasibleError(diagnose_slack(grid, effort, params, sol))
     if sol.status != "optimal":
         raise VerificationError(f"solver stopped with status {sol.status}; no plan published")
     plan = _post_process(grid, params, slip, sol)
     verify(plan, sol)
-    plan.summary["power_iterations"] = iterations
-    plan.summary["power_objective_change"] = change
+    plan.summary.update(info)
     plan.summary["solve_time_s"] = sol.solve_time
     plan.summary["wall_time_s"] = time.perf_counter() - started
     return plan
 
 
-def solve_with_power_model(grid: Grid, effort: model.EffortMap, params: Params):
-    """Solve with the configured power model; returns (solution, iterations, last change).
+def solve_sequential(grid: Grid, params: Params):
+    """Solve with the configured power and cornering models.
 
-    `line`: the paper's eq. (28), one solve. `exact`: eq. (12) by sequential convex
-    programming (convex-concave procedure): the line's speeds are the first guess, then each
-    solve uses the tangent of the exact limit at the previous speeds. Every tangent solve
-    respects eq. (12) exactly and the objective falls monotonically; it stops when it changes
-    by less than POWER_TOL (relative). Each iterate is a global optimum for its tangents.
+    Returns (solution, sideslip, effort map, info). One solve for the paper's model with the
+    power line (28). Otherwise sequential convex programming, each solve convex and globally
+    optimal for its data:
+    - power `exact`: each solve replaces eq. (12) by its tangents at the previous speeds
+      (convex-concave procedure: every solve respects (12); with beta fixed the objective
+      falls monotonically);
+    - cornering `sideslip`: each solve uses the beta(s) of the previous speeds. For a fixed
+      beta the corner speed is pinned near the speed beta was designed for, so these solves
+      are elastic (effort bounds may be exceeded at an exact L1 penalty); a plan is accepted
+      only once the slack is zero.
+    It stops when the objective changes by less than SEQ_TOL (relative), beta by less than
+    BETA_TOL rad and the slack is zero; info reports the iterations and the last changes.
     """
     pl = params.planner
-    sol = solve(grid, effort, params, pl.epsilon, pl.heat_limit)
-    if pl.power_model == "line":
-        return sol, 1, 0.0
-    b_hat = sol.b if sol.status == "optimal" else grid.speed_limit**2
-    previous, change = np.inf, np.inf
-    solve_time = 0.0
-    for iteration in range(1, POWER_MAX_ITER + 1):
-        sol = solve(grid, effort, params, pl.epsilon, pl.heat_limit, tangent_at=b_hat)
-        solve_time += sol.solve_time
-        if sol.status != "optimal":
-            return sol, iteration, change
-        change = abs(previous - sol.objective) / abs(sol.objective)
-        if change <= POWER_TOL:
+    sideslip = pl.cornering_model == "sideslip"
+    exact = pl.power_model == "exact"
+    elastic = ELASTIC_WEIGHT if sideslip else None
+    if sideslip:
+        b_hat = initial_speeds(grid, params)
+        slip = sideslip_from_speeds(grid, b_hat, params)
+    else:
+        b_hat, slip = None, model.Sideslip.zero(grid.n_points)
+    effort = model.effort_map(grid.curvature, grid.curvature_rate, slip, params.aircraft)
+    sol = solve(grid, effort, params, pl.epsilon, pl.heat_limit, elastic=elastic)
+    info = {"iterations": 1, "objective_change": 0.0, "sideslip_change_rad": 0.0}
+    if not (sideslip or exact) or sol.status != "optimal":
+        return sol, slip, effort, info
+    solve_time = sol.solve_time
+    for iteration in range(2, SEQ_MAX_ITER + 1):
+        b_hat = np.maximum(sol.b, 1e-6)
+        new_slip = sideslip_from_speeds(grid, b_hat, params) if sideslip else slip
+        d_beta = float(np.max(np.abs(new_slip.beta - slip.beta)))
+        slip = new_slip
+        effort = model.effort_map(grid.curvature, grid.curvature_rate, slip, params.aircraft)
+        new = solve(grid, effort, params, pl.epsilon, pl.heat_limit,
+                    tangent_at=b_hat if exact else None, elastic=elastic)
+        solve_time += new.solve_time
+        if new.status != "optimal":
+            return new, slip, effort, {**info, "iterations": iteration}
+        change = abs(sol.objective - new.objective) / abs(new.objective)
+        sol = new
+        info = {"iterations": iteration, "objective_change": float(change),
+                "sideslip_change_rad": d_beta}
+        settled = sol.slack is None or sol.slack.max() <= SLACK_TOL
+        if change <= SEQ_TOL and d_beta <= BETA_TOL and settled:
             break
-        previous, b_hat = sol.objective, np.maximum(sol.b, 1e-6)
-    return dataclasses.replace(sol, solve_time=solve_time), iteration, float(change)
+    return dataclasses.replace(sol, solve_time=solve_time), slip, effort, info
 
 
 def _post_process(grid: Grid, params: Params, slip: model.Sideslip, sol) -> Plan:

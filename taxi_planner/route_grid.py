@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import Grid, SmoothPath, build_grid, clean_polyline
+from .geometry import Grid, ProfilePath, SmoothPath, build_grid, clean_polyline
 from .params import Planner
 from .routes import RouteInput
 from .smoothing import SmoothedRoute, smooth_polyline
@@ -24,7 +24,7 @@ def max_vertex_turn(route: RouteInput) -> float:
 @dataclass(frozen=True)
 class PreparedRoute:
     grid: Grid
-    path: SmoothPath
+    path: SmoothPath | ProfilePath
     smoothed: SmoothedRoute | None  # None where the points were splined as given
 
 
@@ -61,10 +61,9 @@ def prepare_route(route: RouteInput, planner: Planner) -> PreparedRoute:
         return PreparedRoute(build_grid(path, planner, vertex), path, None)
     smoothed = smooth_polyline(route.x, route.y, planner.min_turn_radius,
                                planner.max_deviation, route.where)
-    path = SmoothPath(smoothed.x, smoothed.y, route.where)
-    s_samples = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(smoothed.x),
-                                                          np.diff(smoothed.y)))])
-    vertex = _vertex_limits(route, smoothed.x, smoothed.y, s_samples)
+    path = ProfilePath(smoothed.s, smoothed.x, smoothed.y, smoothed.heading,
+                       smoothed.curvature, route.where)
+    vertex = _vertex_limits(route, smoothed.x, smoothed.y, smoothed.s)
     spans = [(a, b, corner_speed_limit(t, planner)) for a, b, t in smoothed.spans]
 
     def limit_at(q):

@@ -23,6 +23,7 @@ from .geometry import clean_polyline
 CLOTHOID_SHARE = 0.5  # share of each corner's turn taken by its two clothoids
 SAMPLE_STEP = 0.5  # m, spacing of the output samples
 UNIT_STEP = 0.002  # arc-length step of the unit-radius fillet (0.2 m at R = 100 m)
+MIN_UNIT_SAMPLES = 400  # at least this many, however small the turn
 MAX_RADIUS = 1e5  # m, cap for nearly straight vertices
 MAX_MERGED_TURN = np.deg2rad(170.0)
 
@@ -58,6 +59,7 @@ class UnitFillet:
 
     x: np.ndarray
     y: np.ndarray
+    psi: np.ndarray
     kappa: np.ndarray
     tangent: float  # distance from the fillet's start to the vertex, per metre of radius
 
@@ -66,7 +68,8 @@ class UnitFillet:
         k = float(np.sign(turn))
         length = abs(turn)
         clothoid = CLOTHOID_SHARE * length
-        s = np.linspace(0.0, length, max(int(np.ceil(length / UNIT_STEP)), 2) + 1)
+        # enough samples for any radius: the shape is scaled by R when placed
+        s = np.linspace(0.0, length, max(int(np.ceil(length / UNIT_STEP)), MIN_UNIT_SAMPLES) + 1)
         ramp_up = np.clip(s / max(clothoid, 1e-12), 0, 1)
         ramp_down = np.clip((length - s) / max(clothoid, 1e-12), 0, 1)
         kappa = k * np.minimum(ramp_up, ramp_down) if clothoid > 0 else np.full(s.size, k)
@@ -78,24 +81,27 @@ class UnitFillet:
         # a symmetric fillet ends at V + T d_out with V = (T, 0): least squares for T
         a = np.array([1 + np.cos(turn), np.sin(turn)])
         tangent = float(a @ np.array([x[-1], y[-1]]) / (a @ a))
-        return cls(x, y, kappa, tangent)
+        return cls(x, y, psi, kappa, tangent)
 
     def place(self, corner: Corner, radius: float, step: float = SAMPLE_STEP):
-        """World samples (x, y, kappa) of this fillet at radius R for the corner."""
-        stride = max(int(step / (radius * UNIT_STEP)), 1)
+        """World samples (x, y, kappa, heading) of this fillet at radius R for the corner."""
+        unit_step = abs(self.x[1] - self.x[0]) if self.x.size > 1 else UNIT_STEP
+        stride = max(int(step / (radius * max(unit_step, 1e-12))), 1)
         idx = np.unique(np.concatenate([np.arange(0, self.x.size, stride), [self.x.size - 1]]))
         c, s = corner.d_in
         start = corner.point - radius * self.tangent * corner.d_in
         px, py = radius * self.x[idx], radius * self.y[idx]
         return (start[0] + c * px - s * py, start[1] + s * px + c * py,
-                self.kappa[idx] / radius)
+                self.kappa[idx] / radius, np.arctan2(s, c) + self.psi[idx])
 
 
 @dataclass(frozen=True)
 class SmoothedRoute:
-    x: np.ndarray  # m, samples about every SAMPLE_STEP along the path
+    s: np.ndarray  # m, arc length of the samples (uniform, about SAMPLE_STEP)
+    x: np.ndarray  # m
     y: np.ndarray
-    curvature: np.ndarray  # 1/m at the samples
+    heading: np.ndarray  # rad, exact
+    curvature: np.ndarray  # 1/m, exact (piecewise linear in s)
     corners: list[tuple[int, int, float, float]]  # (first vertex, last vertex, turn deg, R m)
     spans: list[tuple[float, float, float]]  # (s start, s end in m, turn in rad) per fillet
     max_deviation: float  # m, largest distance from the path to the original polyline
@@ -123,7 +129,7 @@ def _deviation_radius(corner: Corner, unit: UnitFillet, vx, vy, max_deviation: f
     last = np.array([vx[corner.last], vy[corner.last]])
 
     def dev(radius):
-        x, y, _ = unit.place(corner, radius, step=max(radius * 0.01, 0.05))
+        x, y, _, _ = unit.place(corner, radius, step=max(radius * 0.01, 0.05))
         start, end = np.array([x[0], y[0]]), np.array([x[-1], y[-1]])
         extra = [np.linspace(first, start, 20)] if (start - first) @ corner.d_in > 0 else []
         extra += [np.linspace(end, last, 20)] if (last - end) @ corner.d_out > 0 else []
@@ -222,31 +228,38 @@ def smooth_polyline(x, y, min_radius: float, max_deviation: float,
 
 
 def _assemble(pts, corners, radii, vx, vy) -> SmoothedRoute:
-    xs, ys, ks, spans = [], [], [], []
+    """Straights and fillets in order, resampled uniformly in arc length."""
+    pieces, spans = [], []
     current, s_at = pts[0], 0.0
+
+    def straight(a, b):
+        d = b - a
+        n = max(int(np.ceil(np.linalg.norm(d) / SAMPLE_STEP)), 1)
+        line = np.linspace(a, b, n + 1)
+        return line[:, 0], line[:, 1], np.zeros(n + 1), np.full(n + 1, np.arctan2(d[1], d[0]))
+
     for c, r in zip(corners, radii):
-        fx, fy, fk = c.unit.place(c, r)
+        fx, fy, fk, fh = c.unit.place(c, r)
         start = np.array([fx[0], fy[0]])
+        if np.linalg.norm(start - current) > 1e-9:
+            pieces.append(straight(current, start))
         s_at += float(np.linalg.norm(start - current))
-        length = float(np.sum(np.hypot(np.diff(fx), np.diff(fy))))
+        length = float(r * abs(c.turn))
         spans.append((s_at, s_at + length, c.turn))
         s_at += length
-        n = max(int(np.ceil(np.linalg.norm(start - current) / SAMPLE_STEP)), 1)
-        line = np.linspace(current, start, n + 1)[:-1]
-        xs += [line[:, 0], fx]
-        ys += [line[:, 1], fy]
-        ks += [np.zeros(n), fk]
+        pieces.append((fx, fy, fk, fh))
         current = np.array([fx[-1], fy[-1]])
-    n = max(int(np.ceil(np.linalg.norm(pts[-1] - current) / SAMPLE_STEP)), 1)
-    line = np.linspace(current, pts[-1], n + 1)[1:]
-    xs.append(line[:, 0])
-    ys.append(line[:, 1])
-    ks.append(np.zeros(n))
-    x, y, k = np.concatenate(xs), np.concatenate(ys), np.concatenate(ks)
-    keep = np.concatenate([[True], np.hypot(np.diff(x), np.diff(y)) > 1e-6])
-    x, y, k = x[keep], y[keep], k[keep]
+    if np.linalg.norm(pts[-1] - current) > 1e-9 or not pieces:
+        pieces.append(straight(current, pts[-1]))
+    x, y, k, h = (np.concatenate([p[i] for p in pieces]) for i in range(4))
+    step = np.hypot(np.diff(x), np.diff(y))
+    keep = np.concatenate([[True], step > 1e-9])
+    x, y, k, h = x[keep], y[keep], k[keep], np.unwrap(h[keep])
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
+    u = np.linspace(0.0, s[-1], max(int(np.ceil(s[-1] / SAMPLE_STEP)), 1) + 1)
+    x, y, k, h = (np.interp(u, s, a) for a in (x, y, k, h))
     dist = distance_to_polyline(x, y, vx, vy)
     i = int(np.argmax(dist))
     info = [(c.first, c.last, float(np.rad2deg(c.turn)), float(r))
             for c, r in zip(corners, radii)]
-    return SmoothedRoute(x, y, k, info, spans, float(dist[i]), (float(x[i]), float(y[i])))
+    return SmoothedRoute(u, x, y, h, k, info, spans, float(dist[i]), (float(x[i]), float(y[i])))

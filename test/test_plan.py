@@ -50,8 +50,8 @@ def test_exact_power_model_respects_eq_12(reference_route, plan_T):
     p_max = plan_T.params.motor.power_max
     assert plan_T.summary["max_motor_power_w"] <= p_max * (1 + 1e-4)
     assert plan_T.summary["max_motor_power_w"] > 0.95 * p_max  # and the limit is used
-    assert 2 <= plan_T.summary["power_iterations"] <= 25
-    assert plan_T.summary["power_objective_change"] <= 1e-4
+    assert 2 <= plan_T.summary["iterations"] <= 30
+    assert plan_T.summary["objective_change"] <= 1e-4
     line = plan_route(reference_route, Params().replace("planner", epsilon=1.0,
                                                         power_model="line"))
     assert line.summary["max_motor_power_w"] > 1.2 * p_max
