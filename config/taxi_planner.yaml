@@ -42,5 +42,5 @@ taxi_planner:
       smoothing: auto                  # fillet, spline, or auto (spline if no vertex turns > 2 deg)
       min_turn_radius: 4.0             # m, smallest fillet radius
       max_deviation: 5.0               # m, largest distance from the route polyline
-      cornering_model: paper           # paper (beta = 0) or sideslip (experimental)
+      cornering_model: sideslip        # sideslip (free beta, SCP) or paper (beta = 0)
       power_model: exact               # exact eq. (12) by sequential tangents, or line (eq. 28)

@@ -63,18 +63,43 @@ def nose_kinematic_angle(curvature: np.ndarray, slip: Sideslip, ac: Aircraft) ->
 
 @dataclass(frozen=True)
 class EffortMap:
-    """efforts = A * a + B * b + C per point; columns are (T_l [N m], T_r [N m], F_yf [N])."""
+    """efforts = A a + B b + C (+ D_beta beta + D_dbeta beta') per point.
+
+    Columns are (T_l [N m], T_r [N m], F_yf [N]). With a prescribed sideslip D_beta and
+    D_dbeta are None; with a free one (the sideslip model) the main-gear force is linearised
+    in (beta, beta') around the sideslip the map was built at.
+    """
 
     A: np.ndarray
     B: np.ndarray
     C: np.ndarray
+    D_beta: np.ndarray | None = None
+    D_dbeta: np.ndarray | None = None
+    D_ddbeta: np.ndarray | None = None
 
-    def efforts(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        return self.A * a[:, None] + self.B * b[:, None] + self.C
+    def efforts(self, a: np.ndarray, b: np.ndarray, slip: Sideslip | None = None) -> np.ndarray:
+        out = self.A * a[:, None] + self.B * b[:, None] + self.C
+        if self.D_beta is not None and slip is not None:
+            out = (out + self.D_beta * slip.beta[:, None] + self.D_dbeta * slip.dbeta[:, None]
+                   + self.D_ddbeta * slip.ddbeta[:, None])
+        return out
+
+
+def _main_force_slopes(curvature, slip: Sideslip, ac: Aircraft):
+    """d(F_yl + F_yr)/d beta and d/d beta' at the given sideslip (central differences)."""
+    h = 1e-6
+
+    def total(beta, dbeta):
+        return sum(main_gear_forces(curvature, Sideslip(beta, dbeta, slip.ddbeta), ac))
+
+    d_beta = (total(slip.beta + h, slip.dbeta) - total(slip.beta - h, slip.dbeta)) / (2 * h)
+    d_dbeta = (total(slip.beta, slip.dbeta + h) - total(slip.beta, slip.dbeta - h)) / (2 * h)
+    return d_beta, d_dbeta
 
 
 def effort_map(curvature: np.ndarray, curvature_rate: np.ndarray, slip: Sideslip,
-               ac: Aircraft) -> EffortMap:
+               ac: Aircraft, free_beta: bool = False, a_hat: np.ndarray | None = None,
+               b_hat: np.ndarray | None = None) -> EffortMap:
     """Solve eqs. (23)-(25) for (T_l, T_r, F_yf) as affine functions of (a, b).
 
     Body-axis CG acceleration for a prescribed beta (model notes 4):
@@ -102,7 +127,26 @@ def effort_map(curvature: np.ndarray, curvature_rate: np.ndarray, slip: Sideslip
     def split(s, d, f):
         return np.column_stack([0.5 * (s - d), 0.5 * (s + d), f])
 
-    return EffortMap(split(sum_a, d_a, f_a), split(sum_b, d_b, f_b), split(sum_c, d_c, f_c))
+    if not free_beta:
+        return EffortMap(split(sum_a, d_a, f_a), split(sum_b, d_b, f_b),
+                         split(sum_c, d_c, f_c))
+    # free beta (linearised around the map's sideslip and the speeds a_hat, b_hat):
+    # F_main = F(beta_hat) + F_beta (beta - beta_hat) + F_dbeta (beta' - beta_hat'), and in
+    # the yaw acceleration beta'' b ~ beta_hat'' b + beta'' b_hat - beta_hat'' b_hat (so for
+    # beta' a), the terms in a and b being those of the prescribed map above.
+    m_beta, m_dbeta = _main_force_slopes(curvature, slip, ac)
+    shift = -(m_beta * slip.beta + m_dbeta * slip.dbeta)
+    f_c = f_c - shift
+    j = ac.yaw_inertia
+
+    def through_main(main):  # F_yf = ... - F_main; T_diff = k (-b_f F_yf + b_h F_main)
+        return split(zero, k * (ac.nose_gear_x + ac.main_gear_x) * main, -main)
+
+    d_c = (k * (-ac.nose_gear_x * f_c + ac.main_gear_x * (f_main + shift))
+           + k * j * (slip.dbeta * a_hat + slip.ddbeta * b_hat))
+    yaw_dbeta, yaw_ddbeta = split(zero, -k * j * a_hat, zero), split(zero, -k * j * b_hat, zero)
+    return EffortMap(split(sum_a, d_a, f_a), split(sum_b, d_b, f_b), split(sum_c, d_c, f_c),
+                     through_main(m_beta), through_main(m_dbeta) + yaw_dbeta, yaw_ddbeta)
 
 
 def dynamics_residuals(a, b, torque_l, torque_r, nose_force, curvature, curvature_rate,

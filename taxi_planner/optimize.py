@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
+import scipy.sparse as sp
 
 from .geometry import Grid
 from .model import EffortMap, wheel_speed_factors
@@ -24,6 +25,9 @@ VERBOSE = False
 # residuals reach 1e-11, then the duality gap stalls between 1e-8 and 1e-6 on round-off.
 # A 1e-6 relative gap is met reliably; every answer is verified independently anyway.
 SMOOTHING = 1e-5  # weight of the total variation of a (s^2/m) in the scaled objective
+BETA_MAX = 0.8  # rad, physical bound on a free sideslip
+BETA_TRUST = 0.2  # rad, trust region of a free sideslip around its linearisation point
+BETA_SMOOTHING = 1e-3  # weight of the total variation of beta' (m) in the scaled objective
 SOLVER_OPTS = dict(tol_gap_abs=1e-6, tol_gap_rel=1e-6, tol_feas=1e-7)
 
 
@@ -44,11 +48,32 @@ class Solution:
     solve_time: float  # s, Clarabel's own time
     setup_time: float  # s, building and compiling the problem
     slack: np.ndarray | None = None  # elastic mode: bound violation per point (of T_max, F_max)
+    beta: np.ndarray | None = None  # rad, the free sideslip where the effort map has one
 
 
 def _rotated_soc(x: cp.Expression, y: cp.Expression, *z: cp.Expression) -> cp.Constraint:
     """Elementwise sum(z_k^2) <= x * y with x, y >= 0, as ||(2 z, x - y)|| <= x + y."""
     return cp.SOC(x + y, cp.vstack([2 * zk for zk in z] + [x - y]), axis=0)
+
+
+def derivative_matrix(s: np.ndarray) -> sp.csr_matrix:
+    """Sparse d/ds on a non-uniform grid: central differences, one-sided at the ends."""
+    n = s.size
+    i = np.arange(n)
+    lo, hi = np.maximum(i - 1, 0), np.minimum(i + 1, n - 1)
+    h = s[hi] - s[lo]
+    return sp.csr_matrix((np.concatenate([-1.0 / h, 1.0 / h]),
+                          (np.concatenate([i, i]), np.concatenate([lo, hi]))), shape=(n, n))
+
+
+def second_derivative_matrix(s: np.ndarray) -> sp.csr_matrix:
+    """Sparse d2/ds2 on a non-uniform grid: three-point stencil, zero rows at the ends."""
+    n = s.size
+    i = np.arange(1, n - 1)
+    h0, h1 = s[i] - s[i - 1], s[i + 1] - s[i]
+    vals = np.concatenate([2 / (h0 * (h0 + h1)), -2 / (h0 * h1), 2 / (h1 * (h0 + h1))])
+    return sp.csr_matrix((vals, (np.tile(i, 3), np.concatenate([i - 1, i, i + 1]))),
+                         shape=(n, n))
 
 
 def power_tangent(b_hat: np.ndarray, wheel_factor: np.ndarray, params: Params):
@@ -65,7 +90,8 @@ def power_tangent(b_hat: np.ndarray, wheel_factor: np.ndarray, params: Params):
 
 def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
           heat_limit: float | None, tangent_at: np.ndarray | None = None,
-          elastic: float | None = None) -> Solution:
+          elastic: float | None = None, beta_hat: np.ndarray | None = None,
+          beta_trust: float = BETA_TRUST) -> Solution:
     """Solve eq. (33) on the grid with objective eps*C_T + (1-eps)*C_F.
 
     tangent_at: None applies the paper's power line (28); an array of b (m^2/s^2) per node
@@ -74,6 +100,9 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     (in units of T_max and F_yf,max) at a cost of `elastic` per unit in the scaled objective
     (an exact L1 penalty: zero slack whenever the hard problem is feasible and the weight is
     large enough). The solution's `slack` reports it.
+    beta_hat: with an effort map that has a free sideslip, the sideslip it was linearised at;
+    beta is then a variable within beta_trust of it (and |beta| <= BETA_MAX), with
+    beta' = derivative_matrix(s) beta.
     """
     t0 = time.perf_counter()
     ac, mo, apu, pl = params.aircraft, params.motor, params.apu, params.planner
@@ -90,9 +119,20 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     b = b_ref * bt
     sigma = cp.Variable(n, nonneg=True, name="slack") if elastic is not None else 0.0
 
+    free = effort.D_beta is not None
+    if free:
+        beta = cp.Variable(n, name="beta")
+        dbeta = derivative_matrix(grid.s) @ beta
+        ddbeta = second_derivative_matrix(grid.s) @ beta
+
     def affine(col: int) -> cp.Expression:
-        return (cp.multiply(effort.A[:, col], a) + cp.multiply(effort.B[:, col], b)
-                + effort.C[:, col])
+        out = (cp.multiply(effort.A[:, col], a) + cp.multiply(effort.B[:, col], b)
+               + effort.C[:, col])
+        if free:
+            out = (out + cp.multiply(effort.D_beta[:, col], beta)
+                   + cp.multiply(effort.D_dbeta[:, col], dbeta)
+                   + cp.multiply(effort.D_ddbeta[:, col], ddbeta))
+        return out
 
     cons = [
         # eqs. (23)-(25) through the effort map, each row scaled by its effort's bound
@@ -112,6 +152,8 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
         _rotated_soc(bt, np.ones(n), c),
         _rotated_soc(d, c[:-1] + c[1:], np.ones(n - 1)),
     ]
+    if free:
+        cons += [cp.abs(beta) <= BETA_MAX, cp.abs(beta - beta_hat) <= beta_trust]
     if tangent_at is None:
         # eq. (28) power line, applied to driving and braking as in (33)
         power_line = 1 - mo.power_slope * (b - mo.power_knee) / t_ref
@@ -150,12 +192,19 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     # linear cost does not see; a tiny total-variation term on a picks the smooth optimum.
     smoothing = SMOOTHING * cp.norm1(cp.diff(a))
     penalty = elastic * cp.sum(sigma) if elastic is not None else 0.0
+    if free:  # central differences leave an odd-even mode in beta: a tiny variation term
+        penalty = penalty + BETA_SMOOTHING * cp.norm1(cp.diff(dbeta))
     problem = cp.Problem(cp.Minimize(objective / cost_scale + smoothing + penalty), cons)
-    problem.solve(solver=cp.CLARABEL, verbose=VERBOSE, **SOLVER_OPTS)
+    try:
+        problem.solve(solver=cp.CLARABEL, verbose=VERBOSE, **SOLVER_OPTS)
+    except cp.error.SolverError:
+        nan = np.full(n, np.nan)
+        return Solution("solver_error", np.nan, nan, nan, nan, nan, nan, np.nan, np.nan,
+                        (np.nan, np.nan), 0.0, time.perf_counter() - t0)
     stats = problem.solver_stats
     setup = time.perf_counter() - t0 - float(stats.solve_time or 0.0)
     status = problem.status
-    if status not in (cp.OPTIMAL,):
+    if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
         nan = np.full(n, np.nan)
         return Solution(status, np.nan, nan, nan, nan, nan, nan, np.nan, np.nan, (np.nan, np.nan),
                         float(stats.solve_time or 0.0), setup)
@@ -165,4 +214,5 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
         torque_l=t_ref * tl.value, torque_r=t_ref * tr.value, nose_force=f_ref * f.value,
         travel_time=float(travel_time.value), drive_fuel=float(drive_fuel.value), heat=heat,
         solve_time=float(stats.solve_time or 0.0), setup_time=setup,
-        slack=None if elastic is None else np.maximum(sigma.value, 0.0))
+        slack=None if elastic is None else np.maximum(sigma.value, 0.0),
+        beta=beta.value if free else None)

@@ -18,7 +18,7 @@ import yaml
 from .errors import InputError
 
 NODE_NAME = "taxi_planner"
-CORNERING_MODELS = ("paper", "sideslip")
+CORNERING_MODELS = ("sideslip", "paper")
 POWER_MODELS = ("exact", "line")
 SMOOTHING = ("auto", "fillet", "spline")
 
@@ -138,7 +138,7 @@ class Planner:
                                 lo_open=True)
     max_deviation: float = _p(5.0, "m", 0.0, 1e3, "largest distance of the smoothed path from "
                               "the route polyline", "issue 4: stay on the taxiway", lo_open=True)
-    cornering_model: str = _p("paper", "", None, None, "cornering model: sideslip "
+    cornering_model: str = _p("sideslip", "", None, None, "cornering model: sideslip "
                               "(prescribed, physically consistent beta) or the paper's "
                               "zero sideslip", "model notes 3-4", choices=CORNERING_MODELS)
     power_model: str = _p("exact", "", None, None, "motor power limit: exact eq. (12) by "

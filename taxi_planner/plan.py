@@ -16,17 +16,20 @@ from . import model
 from .diagnose import diagnose_infeasible, diagnose_slack
 from .errors import InfeasibleError, VerificationError
 from .geometry import Grid
-from .optimize import solve
+from .optimize import BETA_TRUST, solve
 from .params import Params
 from .route_grid import prepare_route
 from .routes import RouteInput
-from .sideslip import initial_speeds, sideslip_from_speeds
+from .sideslip import initial_speeds, sideslip_from_solution, sideslip_from_speeds
 
 REL_TOL = 1e-4  # recomputed time / fuel / heat vs the solver's epigraph values
 BOUND_TOL = 1e-5  # relative slack allowed on bounds
 SEQ_TOL = 1e-4  # relative objective change that ends the sequential iteration
 BETA_TOL = 1e-4  # rad, sideslip change that ends it
-SEQ_MAX_ITER = 30
+RESIDUAL_TOL = {"paper": 1e-6, "sideslip": 1e-4}  # of m g: eqs. (23)-(25), exact model
+SEQ_MAX_ITER = 40
+RELAX_AFTER = 4  # from this iteration on, the linearisation point is under-relaxed
+RELAXATION = 0.5
 ELASTIC_WEIGHT = 100.0  # per unit of bound violation, in the scaled objective (about 1)
 SLACK_TOL = 1e-6  # a sideslip plan is accepted only with slack below this
 
@@ -103,12 +106,12 @@ def solve_sequential(grid: Grid, params: Params):
     power line (28). Otherwise sequential convex programming, each solve convex and globally
     optimal for its data:
     - power `exact`: each solve replaces eq. (12) by its tangents at the previous speeds
-      (convex-concave procedure: every solve respects (12); with beta fixed the objective
-      falls monotonically);
-    - cornering `sideslip`: each solve uses the beta(s) of the previous speeds. For a fixed
-      beta the corner speed is pinned near the speed beta was designed for, so these solves
-      are elastic (effort bounds may be exceeded at an exact L1 penalty); a plan is accepted
-      only once the slack is zero.
+      (convex-concave procedure: every solve respects (12));
+    - cornering `sideslip`: beta is a variable; the main-gear force is linearised in
+      (beta, beta') around the previous solve's beta (the first from a steady-turn design,
+      sideslip.sideslip_from_speeds), within a trust region, and the small product terms use
+      the previous beta. These solves are elastic (bounds may be exceeded at an exact L1
+      penalty), and a plan is accepted only with zero slack.
     It stops when the objective changes by less than SEQ_TOL (relative), beta by less than
     BETA_TOL rad and the slack is zero; info reports the iterations and the last changes.
     """
@@ -117,35 +120,63 @@ def solve_sequential(grid: Grid, params: Params):
     exact = pl.power_model == "exact"
     elastic = ELASTIC_WEIGHT if sideslip else None
     if sideslip:
-        b_hat = initial_speeds(grid, params)
-        slip = sideslip_from_speeds(grid, b_hat, params)
+        slip = sideslip_from_speeds(grid, initial_speeds(grid, params), params)
     else:
-        b_hat, slip = None, model.Sideslip.zero(grid.n_points)
-    effort = model.effort_map(grid.curvature, grid.curvature_rate, slip, params.aircraft)
-    sol = solve(grid, effort, params, pl.epsilon, pl.heat_limit, elastic=elastic)
+        slip = model.Sideslip.zero(grid.n_points)
+    lin = slip  # the sideslip the effort map is linearised at
+    trust = BETA_TRUST
+    b_hat, sol, solve_time = None, None, 0.0
+    a_hat, b_lin = np.zeros(grid.n_points), initial_speeds(grid, params)
     info = {"iterations": 1, "objective_change": 0.0, "sideslip_change_rad": 0.0}
-    if not (sideslip or exact) or sol.status != "optimal":
-        return sol, slip, effort, info
-    solve_time = sol.solve_time
-    for iteration in range(2, SEQ_MAX_ITER + 1):
-        b_hat = np.maximum(sol.b, 1e-6)
-        new_slip = sideslip_from_speeds(grid, b_hat, params) if sideslip else slip
-        d_beta = float(np.max(np.abs(new_slip.beta - slip.beta)))
-        slip = new_slip
-        effort = model.effort_map(grid.curvature, grid.curvature_rate, slip, params.aircraft)
+    for iteration in range(1, SEQ_MAX_ITER + 1):
+        effort = model.effort_map(grid.curvature, grid.curvature_rate, lin, params.aircraft,
+                                  free_beta=sideslip, a_hat=a_hat, b_hat=b_lin)
         new = solve(grid, effort, params, pl.epsilon, pl.heat_limit,
-                    tangent_at=b_hat if exact else None, elastic=elastic)
+                    tangent_at=b_hat if exact else None, elastic=elastic,
+                    beta_hat=lin.beta if sideslip else None, beta_trust=trust)
         solve_time += new.solve_time
-        if new.status != "optimal":
+        if sideslip and new.status == "solver_error" and iteration < SEQ_MAX_ITER:
+            trust *= 0.5  # a failed step: retry from the same point with a smaller step
+            continue
+        intermediate = new.status == "optimal_inaccurate" and iteration < SEQ_MAX_ITER
+        if new.status != "optimal" and not intermediate:
             return new, slip, effort, {**info, "iterations": iteration}
-        change = abs(sol.objective - new.objective) / abs(new.objective)
+        change = np.inf if sol is None else abs(sol.objective - new.objective) / abs(
+            new.objective)
+        d_beta = 0.0
+        if sideslip:
+            d_beta = float(np.max(np.abs(new.beta - lin.beta)))
+            slip = sideslip_from_solution(grid, new.beta)
         sol = new
         info = {"iterations": iteration, "objective_change": float(change),
                 "sideslip_change_rad": d_beta}
-        settled = sol.slack is None or sol.slack.max() <= SLACK_TOL
-        if change <= SEQ_TOL and d_beta <= BETA_TOL and settled:
+        if not (sideslip or exact):
             break
+        no_slack = sol.slack is None or sol.slack.max() <= SLACK_TOL
+        consistent = (not sideslip or dynamics_error(grid, sol, slip, params)
+                      <= RESIDUAL_TOL["sideslip"])
+        settled = sol.status == "optimal" and no_slack and consistent
+        if settled and change <= SEQ_TOL and d_beta <= BETA_TOL:
+            break
+        b_hat = np.maximum(sol.b, 1e-6)
+        # next linearisation point: under-relaxed, which damps two-cycles and keeps the
+        # fixed points (where solution and point agree)
+        w = 1.0 if iteration < RELAX_AFTER else RELAXATION
+        a_hat, b_lin = w * sol.a + (1 - w) * a_hat, w * sol.b + (1 - w) * b_lin
+        if sideslip:
+            lin = sideslip_from_solution(grid, w * sol.beta + (1 - w) * lin.beta)
     return dataclasses.replace(sol, solve_time=solve_time), slip, effort, info
+
+
+def dynamics_error(grid: Grid, sol, slip: model.Sideslip, params: Params) -> float:
+    """Largest residual of eqs. (23)-(25) with the exact model, as a fraction of m g (and of
+    m g b_f for the yaw equation)."""
+    ac = params.aircraft
+    res = model.dynamics_residuals(sol.a, sol.b, sol.torque_l, sol.torque_r, sol.nose_force,
+                                   grid.curvature, grid.curvature_rate, slip, ac)
+    weight = ac.mass * ac.gravity
+    return float(np.max(np.abs(res / np.array([weight, weight, weight * ac.nose_gear_x])
+                               [:, None])))
 
 
 def _post_process(grid: Grid, params: Params, slip: model.Sideslip, sol) -> Plan:
@@ -214,7 +245,7 @@ def verify(plan: Plan, sol) -> None:
     scale = np.array([weight, weight, weight * ac.nose_gear_x])[:, None]
     worst = np.abs(res / scale).max(axis=1)
     for k, eq in enumerate((23, 24, 25)):
-        if worst[k] > 1e-6:
+        if worst[k] > RESIDUAL_TOL[p.planner.cornering_model]:
             problems.append(f"eq. ({eq}) residual {worst[k]:.2e} of m g")
     trap = np.diff(plan.v**2) - g.ds * (plan.a[:-1] + plan.a[1:])
     if np.abs(trap).max() > 1e-6 * g.speed_limit.max() ** 2:

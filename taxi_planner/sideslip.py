@@ -17,6 +17,7 @@ from scipy.ndimage import gaussian_filter1d
 
 from .geometry import Grid
 from .model import Sideslip
+from .optimize import derivative_matrix, second_derivative_matrix
 from .params import Params
 
 NOSE_SHARE = 0.9  # hold the nose gear at this fraction of its bound in steady turns
@@ -123,3 +124,9 @@ def sideslip_from_speeds(grid: Grid, b: np.ndarray, params: Params) -> Sideslip:
     rho_rate = np.gradient(gaussian_filter1d(kappa - rate, RHO_SIGMA / STEP, mode="nearest"), s)
     return Sideslip(np.interp(grid.s, s, beta), np.interp(grid.s, s, rate),
                     grid.curvature_rate - np.interp(grid.s, s, rho_rate))
+
+
+def sideslip_from_solution(grid: Grid, beta: np.ndarray) -> Sideslip:
+    """beta from a solve with a free sideslip, with the solver's own derivative operators."""
+    return Sideslip(beta, derivative_matrix(grid.s) @ beta,
+                    second_derivative_matrix(grid.s) @ beta)

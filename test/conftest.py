@@ -30,8 +30,12 @@ def reference_route():
     return load_route("reference")
 
 
+PAPER = Params().replace("planner", cornering_model="paper")
+
+
 def _plan(route, eps, heat):
-    return plan_route(route, Params().replace("planner", epsilon=eps, heat_limit=heat))
+    """Reference-route plans with the paper's cornering model (toppra, Table II, analytic)."""
+    return plan_route(route, PAPER.replace("planner", epsilon=eps, heat_limit=heat))
 
 
 @pytest.fixture(scope="session")

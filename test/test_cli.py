@@ -22,7 +22,7 @@ def test_plan_reference_json_contract(tmp_path, capsys):
     assert main(["plan", "reference", "--json", str(out), "--plot", str(png),
                  "--csv", str(csv_out)]) == 0
     doc = json.loads(out.read_text())
-    assert doc["status"] == "optimal" and doc["cornering_model"] == "paper"
+    assert doc["status"] == "optimal" and doc["cornering_model"] == "sideslip"
     assert set(doc["objective"]) == {"epsilon", "heat_limit"}
     assert {"travel_time_s", "fuel_kg", "fuel_idle_kg", "fuel_drive_kg", "heat_left",
             "heat_right", "max_motor_power_w", "max_speed_mps", "solve_time_s", "wall_time_s",
@@ -31,7 +31,8 @@ def test_plan_reference_json_contract(tmp_path, capsys):
     assert set(doc["grid"]) == {"s", "x", "y", "heading", "curvature", "curvature_rate",
                                 "speed_limit"}
     assert {"t", "v", "a", "torque_left", "torque_right", "nose_gear_force", "steering_angle",
-            "main_gear_force_left", "main_gear_force_right"} == set(doc["solution"])
+            "main_gear_force_left", "main_gear_force_right", "sideslip"} == set(doc["solution"])
+    assert max(abs(b) for b in doc["solution"]["sideslip"]) > 0
     n = doc["summary"]["n_points"]
     assert all(len(v) == n for v in doc["solution"].values())
     assert png.stat().st_size > 10000
@@ -81,7 +82,7 @@ def test_infeasible_exits_3_with_diagnosis(tmp_path):
     y = np.concatenate([np.zeros(30), 60 * (1 - np.cos(th))])
     f = tmp_path / "tight.csv"
     f.write_text("x,y\n" + "\n".join(f"{a},{b}" for a, b in zip(x, y)))
-    code, _, err = run_cli("plan", str(f))
+    code, _, err = run_cli("plan", str(f), "--cornering-model", "paper")
     assert code == 3
     assert err.startswith("error: infeasible: turn at s = ") and "R = " in err
 

@@ -2,6 +2,7 @@ import re
 
 import numpy as np
 import pytest
+from conftest import PAPER
 from toppra_oracle import toppra_time
 
 from taxi_planner import model
@@ -16,7 +17,7 @@ from taxi_planner.table2 import HEAT_LIMIT_HT
 def test_straight_line_bang_bang_closed_form():
     """Time-optimal on a straight with only the torque bound active: accelerate at
     (2 T_max / R_R - F_r) / m, brake at (2 T_max / R_R + F_r) / m."""
-    p = Params().replace("motor", power_slope=0.0).replace(
+    p = PAPER.replace("motor", power_slope=0.0).replace(
         "planner", epsilon=1.0, ds_straight=2.0, ds_curve=2.0, power_model="line")
     length = 300.0
     plan = plan_route(RouteInput(np.array([0.0, length]), np.zeros(2), "line"), p)
@@ -35,7 +36,7 @@ def test_straight_line_bang_bang_closed_form():
 
 def test_time_optimal_matches_toppra(reference_route):
     """toppra takes constraints linear in (u, x): the paper's power line (28)."""
-    plan = plan_route(reference_route, Params().replace("planner", epsilon=1.0,
+    plan = plan_route(reference_route, PAPER.replace("planner", epsilon=1.0,
                                                         power_model="line"))
     grid = plan.grid
     effort = model.effort_map(grid.curvature, grid.curvature_rate,
@@ -52,7 +53,7 @@ def test_exact_power_model_respects_eq_12(reference_route, plan_T):
     assert plan_T.summary["max_motor_power_w"] > 0.95 * p_max  # and the limit is used
     assert 2 <= plan_T.summary["iterations"] <= 30
     assert plan_T.summary["objective_change"] <= 1e-4
-    line = plan_route(reference_route, Params().replace("planner", epsilon=1.0,
+    line = plan_route(reference_route, PAPER.replace("planner", epsilon=1.0,
                                                         power_model="line"))
     assert line.summary["max_motor_power_w"] > 1.2 * p_max
     assert line.summary["travel_time_s"] < plan_T.summary["travel_time_s"]
@@ -63,7 +64,7 @@ def test_pareto_consistency(reference_route, plan_T, plan_C, plan_HT, plan_HC):
     sT, sC = plan_T.summary, plan_C.summary
     assert sT["travel_time_s"] < sC["travel_time_s"]
     assert sC["fuel_kg"] < sT["fuel_kg"]
-    mid = plan_route(reference_route, Params().replace("planner", epsilon=0.02)).summary
+    mid = plan_route(reference_route, PAPER.replace("planner", epsilon=0.02)).summary
     assert sT["travel_time_s"] <= mid["travel_time_s"] + 1e-6 <= sC["travel_time_s"] + 2e-6
     assert sC["fuel_kg"] <= mid["fuel_kg"] + 1e-6 <= sT["fuel_kg"] + 2e-6
     assert plan_HT.summary["travel_time_s"] > sT["travel_time_s"]
@@ -126,7 +127,7 @@ def test_tight_turn_is_infeasible_with_diagnosis():
     x = np.concatenate([np.linspace(-200, -2, 50), 50 * np.sin(th),
                         np.full(50, 50.0)])
     y = np.concatenate([np.zeros(50), 50 * (1 - np.cos(th)), np.linspace(52, 250, 50)])
-    p = Params().replace("planner", lateral_acceleration_max=0.52)
+    p = PAPER.replace("planner", lateral_acceleration_max=0.52)
     with pytest.raises(InfeasibleError) as info:
         plan_route(RouteInput(x, y, "tight"), p)
     msg = str(info.value)
@@ -136,7 +137,7 @@ def test_tight_turn_is_infeasible_with_diagnosis():
 
 
 def test_heat_limit_too_small_is_diagnosed(reference_route):
-    p = Params().replace("planner", epsilon=1.0, heat_limit=1e8)
+    p = PAPER.replace("planner", epsilon=1.0, heat_limit=1e8)
     with pytest.raises(InfeasibleError, match="heat_limit"):
         plan_route(reference_route, p)
 
