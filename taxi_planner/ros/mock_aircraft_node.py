@@ -19,13 +19,13 @@ from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory
 
 from ..errors import InputError
-from ..geometry import SmoothPath
+from ..route_grid import prepare_route
 from ..tracking import MockAircraft
 from .convert import LATCHED, path_to_route, setpoints_to_reference
 from .parameters import declare_core_parameters, read_params, validate_changes
 from .runner import run_node
 
-SECTIONS = ("aircraft", "motor", "apu")
+SECTIONS = ("aircraft", "motor", "apu", "planner")  # planner: the same route smoothing
 TICK = 0.02  # s of wall time per timer tick
 TICK_BUDGET = 0.2  # s: the most wall time one tick may simulate, so the executor stays live
 STATUS_NAME = "mock_aircraft: tracking"
@@ -55,7 +55,7 @@ class MockAircraftNode(Node):
                          for side in ("left", "right")}
         self.pub_fuel = self.create_publisher(Float64, "fuel_used", 10)
         self.pub_status = self.create_publisher(DiagnosticArray, "tracking_status", LATCHED)
-        self.path: SmoothPath | None = None
+        self.path = None  # the planner's path for this route (same smoothing)
         self.mock: MockAircraft | None = None
         self._next_publish = 0.0
         self.create_timer(TICK, self._tick)
@@ -63,7 +63,7 @@ class MockAircraftNode(Node):
     def _on_route(self, msg: Path) -> None:
         try:
             route = path_to_route(msg, self.get_parameter("frame_id").value)
-            self.path = SmoothPath(route.x, route.y, "route")
+            self.path = prepare_route(route, read_params(self, SECTIONS).planner).path
         except InputError as exc:
             self.get_logger().warning(f"ignoring route: {exc}")
             self.path = None
