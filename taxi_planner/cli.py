@@ -10,11 +10,14 @@ import csv
 import json
 import sys
 
+import numpy as np
+
 from .errors import InfeasibleError, InputError, VerificationError
 from .params import CORNERING_MODELS, check_value, load_params
 from .plan import Plan, plan_route
 from .routes import load_route
 from .table2 import table2
+from .track import compare
 
 
 class _Parser(argparse.ArgumentParser):
@@ -34,6 +37,12 @@ def _parser() -> argparse.ArgumentParser:
     plan.add_argument("--json", help="write the plan JSON to FILE, or - for stdout")
     plan.add_argument("--csv", help="write per-point arrays to FILE")
     plan.add_argument("--plot", help="write a figure (PNG) to FILE")
+    cmp_ = sub.add_parser("compare-track", help="a recorded track against planned profiles")
+    cmp_.add_argument("track", help=".geojson LineString in lon/lat with properties.times_s")
+    cmp_.add_argument("--config", help="ROS 2 params file (default: built-in parameters)")
+    cmp_.add_argument("--cornering-model", choices=CORNERING_MODELS)
+    cmp_.add_argument("--json", help="write the comparison JSON to FILE, or - for stdout")
+    cmp_.add_argument("--plot", help="write recorded and planned speed against s (PNG)")
     tab = sub.add_parser("table2", help="the paper's Table II on the reference route")
     tab.add_argument("--json", help="write rows as JSON to FILE, or - for stdout")
     return p
@@ -120,10 +129,45 @@ def cmd_table2(args) -> int:
     return 0 if all(r["status"] == "optimal" for r in rows) else 3
 
 
+def cmd_compare(args) -> int:
+    params = load_params(args.config)
+    if args.cornering_model is not None:
+        params = params.replace("planner", cornering_model=args.cornering_model)
+    track, grid, (s_rec, v_rec), rec, plans = compare(load_route(args.track), params)
+    cols = {"recorded": rec, **{k: p.summary for k, p in plans.items()}}
+    out = sys.stderr if args.json == "-" else sys.stdout
+    cut = ("" if track.cut_at_s is None else
+           f"; cut at the take-off roll, {track.cut_at_s:.0f} s after the first sample")
+    if rec["pushback_left_out_m"]:
+        cut += f"; {rec['pushback_left_out_m']:.0f} m before a reversal (pushback) left out"
+    print(f"{args.track}: {grid.s[-1]:,.0f} m moving (raw ADS-B chord length "
+          f"{track.raw_length:,.0f} m), {track.stopped_time:.0f} s standing still{cut}", file=out)
+    print(f"{'':26}{'recorded':>12}{'time-opt':>12}{'fuel-opt':>12}", file=out)
+    rows = [("moving time [s]", "travel_time_s", "{:.1f}"), ("APU fuel moving [kg]", "fuel_kg",
+            "{:.3f}"), ("max motor power [kW]", "max_motor_power_w", "{:.1f}")]
+    for label, key, fmt in rows:
+        vals = [c[key] / (1e3 if "power" in key else 1) for c in cols.values()]
+        print(f"{label:26}" + "".join(f"{fmt.format(v):>12}" for v in vals), file=out)
+    print(f"recorded incl. standstill: {rec['total_time_s']:.1f} s, {rec['total_fuel_kg']:.3f} "
+          f"kg (standstill {rec['stopped_time_s']:.0f} s at idle, {rec['stopped_fuel_kg']:.3f} "
+          f"kg); recorded profile within the e-taxi limits: {rec['within_limits']}", file=out)
+    if args.json:
+        _write_json({"recorded": rec, **{k: p.summary for k, p in plans.items()},
+                     "grid": {"s": grid.s.tolist()},
+                     "recorded_speed": np.interp(grid.s, s_rec, v_rec).tolist(),
+                     **{f"{k}_speed": p.v.tolist() for k, p in plans.items()}}, args.json)
+    if args.plot:
+        from .plotting import plot_comparison
+
+        plot_comparison(grid, s_rec, v_rec, plans, args.plot)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     try:
         args = _parser().parse_args(argv)
-        return cmd_plan(args) if args.command == "plan" else cmd_table2(args)
+        commands = {"plan": cmd_plan, "table2": cmd_table2, "compare-track": cmd_compare}
+        return commands[args.command](args)
     except InputError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -133,6 +177,9 @@ def main(argv: list[str] | None = None) -> int:
     except VerificationError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 4
+    except Exception as exc:  # noqa: BLE001 - never a traceback for a user
+        print(f"error: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -107,6 +107,11 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     t0 = time.perf_counter()
     ac, mo, apu, pl = params.aircraft, params.motor, params.apu, params.planner
     n, ds = grid.n_points, grid.ds
+    coefficients = [effort.A, effort.B, effort.C, effort.D_beta, effort.D_dbeta, effort.D_ddbeta]
+    if not all(np.all(np.isfinite(c)) for c in coefficients if c is not None):
+        nan = np.full(n, np.nan)
+        return Solution("invalid_data", np.nan, nan, nan, nan, nan, nan, np.nan, np.nan,
+                        (np.nan, np.nan), 0.0, time.perf_counter() - t0)
     v_ref = float(np.max(grid.speed_limit))
     b_ref, t_ref, f_ref = v_ref**2, mo.torque_max, ac.nose_force_max
 

@@ -40,3 +40,24 @@ def plot_plan(plan: Plan, path: str) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
+
+
+def plot_comparison(grid, s_rec, v_rec, plans: dict, path: str) -> None:
+    """Recorded and planned speed against s, and the path's curvature; saved as PNG."""
+    fig, (ax, kx) = plt.subplots(2, 1, figsize=(10, 7), sharex=True,
+                                 gridspec_kw={"height_ratios": [2, 1]})
+    ax.plot(s_rec, v_rec, label="recorded (ADS-B, smoothed)", lw=1.2)
+    for name, plan in plans.items():
+        ax.plot(grid.s, plan.v, label=f"{name.replace('_', '-')}: "
+                f"{plan.summary['travel_time_s']:.0f} s, {plan.summary['fuel_kg']:.2f} kg")
+    ax.plot(grid.s, grid.speed_limit, "--", c="gray", lw=0.8, label="limit")
+    ax.set_ylabel("speed [m/s]")
+    ax.legend(loc="upper right")
+    kx.plot(grid.s, grid.curvature * 1e3)
+    kx.set_ylabel("curvature [1/km]")
+    kx.set_xlabel("s [m]")
+    for a in (ax, kx):
+        a.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)

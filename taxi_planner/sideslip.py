@@ -76,11 +76,14 @@ def _mean_slip(beta, rho, ac):
                    + np.arctan(num / (np.cos(beta) + ac.half_track * rho)))
 
 
-def _newton(f, x, *, iterations=40):
-    """Solve f(x) = 0 elementwise from x by Newton's method with a numerical slope."""
+def _newton(f, x, *, iterations=40, max_step=0.1):
+    """Solve f(x) = 0 elementwise from x by Newton's method with a numerical slope; steps are
+    bounded and a non-finite step leaves x where it is."""
     for _ in range(iterations):
         h = 1e-7
-        step = f(x) / ((f(x + h) - f(x - h)) / (2 * h))
+        with np.errstate(all="ignore"):
+            step = f(x) / ((f(x + h) - f(x - h)) / (2 * h))
+        step = np.where(np.isfinite(step), np.clip(step, -max_step, max_step), 0.0)
         x = x - step
         if np.max(np.abs(step), initial=0.0) < 1e-13:
             break
@@ -106,8 +109,9 @@ def sideslip_from_speeds(grid: Grid, b: np.ndarray, params: Params) -> Sideslip:
     alpha = gaussian_filter1d(np.interp(s, grid.s, alpha_grid), ALPHA_SIGMA / STEP,
                               mode="nearest")
 
-    def rho(beta, k):
-        return float(_newton(lambda r: _mean_slip(beta, r, ac) - alpha[k], kappa[k]))
+    def rho(beta, k):  # from the small-angle solution rho ~ (sin beta + tan alpha cos beta) / b_h
+        guess = (np.sin(beta) + np.tan(alpha[k]) * np.cos(beta)) / ac.main_gear_x
+        return float(_newton(lambda r: _mean_slip(beta, r, ac) - alpha[k], guess))
 
     beta = np.empty(s.size)
     beta[0] = float(_newton(lambda x: _mean_slip(x, kappa[0], ac) - alpha[0],
