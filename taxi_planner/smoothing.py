@@ -26,6 +26,7 @@ UNIT_STEP = 0.002  # arc-length step of the unit-radius fillet (0.2 m at R = 100
 MIN_UNIT_SAMPLES = 400  # at least this many, however small the turn
 MAX_RADIUS = 1e5  # m, cap for nearly straight vertices
 MAX_MERGED_TURN = np.deg2rad(170.0)
+DEVIATION_MARGIN = 0.995  # aim a little inside the bound: the output is resampled
 
 
 @dataclass
@@ -66,8 +67,10 @@ class UnitFillet:
     @classmethod
     def of(cls, turn: float) -> UnitFillet:
         k = float(np.sign(turn))
-        length = abs(turn)
-        clothoid = CLOTHOID_SHARE * length
+        # each clothoid of length L_c turns L_c / 2 (R = 1): together CLOTHOID_SHARE of the
+        # turn, so L_c = share |turn| and the whole fillet is |turn| (1 + share) long
+        clothoid = CLOTHOID_SHARE * abs(turn)
+        length = abs(turn) + clothoid
         # enough samples for any radius: the shape is scaled by R when placed
         s = np.linspace(0.0, length, max(int(np.ceil(length / UNIT_STEP)), MIN_UNIT_SAMPLES) + 1)
         ramp_up = np.clip(s / max(clothoid, 1e-12), 0, 1)
@@ -168,9 +171,10 @@ def _radii(corners, ends, max_deviation, vx, vy):
     gaps = np.array([(b - a) @ d for a, b, d in zip(ends[:-1], ends[1:], lines)])
     need = np.array([0.0] + [c.unit.tangent for c in corners] + [0.0])
     share = gaps / np.maximum(need[:-1] + need[1:], 1e-12)  # common R each gap allows
+    share[0] = share[-1] = np.inf  # end fillets may reach past the route's ends (_assemble)
     for c in corners:
         if c.dev_radius is None:
-            c.dev_radius = _deviation_radius(c, c.unit, vx, vy, max_deviation)
+            c.dev_radius = _deviation_radius(c, c.unit, vx, vy, DEVIATION_MARGIN * max_deviation)
     fit = np.minimum(share[:-1], share[1:])
     dev = np.array([c.dev_radius for c in corners])
     return np.minimum(np.minimum(fit, dev), MAX_RADIUS), fit, dev, share[:-1] <= share[1:]
@@ -241,17 +245,28 @@ def _assemble(pts, corners, radii, vx, vy) -> SmoothedRoute:
     for c, r in zip(corners, radii):
         fx, fy, fk, fh = c.unit.place(c, r)
         start = np.array([fx[0], fy[0]])
-        if np.linalg.norm(start - current) > 1e-9:
+        ahead = (start - current) @ c.d_in  # < 0: an end fillet reaching behind the start
+        if ahead > 1e-9:
             pieces.append(straight(current, start))
-        s_at += float(np.linalg.norm(start - current))
-        length = float(r * abs(c.turn))
+            s_at += float(np.linalg.norm(start - current))
+        length = float(r * abs(c.turn) * (1 + CLOTHOID_SHARE))
         spans.append((s_at, s_at + length, c.turn))
         s_at += length
         pieces.append((fx, fy, fk, fh))
         current = np.array([fx[-1], fy[-1]])
-    if np.linalg.norm(pts[-1] - current) > 1e-9 or not pieces:
+    last_dir = corners[-1].d_out if corners else (pts[-1] - pts[0]) / np.linalg.norm(
+        pts[-1] - pts[0])
+    if (pts[-1] - current) @ last_dir > 1e-9 or not pieces:
         pieces.append(straight(current, pts[-1]))
     x, y, k, h = (np.concatenate([p[i] for p in pieces]) for i in range(4))
+    # an end fillet longer than its end segment starts behind the first vertex (ends past
+    # the last): the path then starts (ends) on the fillet where it passes nearest to it
+    half = max(x.size // 2, 1)
+    first = int(np.argmin(np.hypot(x[:half] - pts[0][0], y[:half] - pts[0][1])))
+    last = half + int(np.argmin(np.hypot(x[half:] - pts[-1][0], y[half:] - pts[-1][1])))
+    sa = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
+    spans = [(a - sa[first], b - sa[first], t) for a, b, t in spans]
+    x, y, k, h = x[first:last + 1], y[first:last + 1], k[first:last + 1], h[first:last + 1]
     step = np.hypot(np.diff(x), np.diff(y))
     keep = np.concatenate([[True], step > 1e-9])
     x, y, k, h = x[keep], y[keep], k[keep], np.unwrap(h[keep])

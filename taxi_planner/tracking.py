@@ -16,6 +16,9 @@ from .geometry import SmoothPath
 from .params import Params
 from .vehicle_sim import Command, State, rk4_step
 
+ARRIVAL_DISTANCE = 0.5  # m before the path's end counts as arrived (the plan ends at 0.1 m/s)
+STOP_SPEED = 0.2  # m/s: stopped after the plan's end also counts as arrived
+
 
 @dataclass(frozen=True)
 class Reference:
@@ -49,9 +52,9 @@ class Reference:
 class Gains:
     k_s: float = 0.04  # 1/s^2, along-track position
     k_v: float = 0.4  # 1/s, speed (critically damped with k_s)
-    k_course: float = 1.0  # rad/rad, course error
-    k_y: float = 0.25  # 1/s, cross-track (Stanley: atan(k_y e / v))
-    k_r: float = 2.0  # 1/s, yaw-rate feedback on differential torque (toward kappa v)
+    k_course: float = 1.5  # rad/rad, course error
+    k_y: float = 0.5  # 1/s, cross-track (Stanley: atan(k_y e / v))
+    k_r: float = 1.0  # 1/s, yaw-rate feedback on differential torque (toward kappa v)
     v_soft: float = 1.0  # m/s, floor of v in the Stanley term
 
 
@@ -132,7 +135,8 @@ class MockAircraft:
                                 max(self.max_temperature[1], self.state.theta_r)]
         if not self.arrived:
             self.max_cross_track = max(self.max_cross_track, abs(self.cross_track))
-            if self.s >= self.projector.length - 0.05:
+            stopped = self.time >= self.reference.duration and abs(self.state.vx) < STOP_SPEED
+            if self.s >= self.projector.length - ARRIVAL_DISTANCE or stopped:
                 self.arrival_time = self.time
 
     def advance(self, duration: float) -> None:
