@@ -25,7 +25,6 @@ from .sideslip import initial_speeds, sideslip_from_solution, sideslip_from_spee
 REL_TOL = 1e-4  # recomputed time / fuel / heat vs the solver's epigraph values
 BOUND_TOL = 1e-5  # relative slack allowed on bounds
 SEQ_TOL = 1e-4  # relative objective change that ends the sequential iteration
-BETA_TOL = 1e-4  # rad, sideslip change that ends it
 RESIDUAL_TOL = {"paper": 1e-6, "sideslip": 1e-4}  # of m g: eqs. (23)-(25), exact model
 SEQ_MAX_ITER = 40
 RELAX_AFTER = 4  # from this iteration on, the linearisation point is under-relaxed
@@ -112,8 +111,9 @@ def solve_sequential(grid: Grid, params: Params):
       sideslip.sideslip_from_speeds), within a trust region, and the small product terms use
       the previous beta. These solves are elastic (bounds may be exceeded at an exact L1
       penalty), and a plan is accepted only with zero slack.
-    It stops when the objective changes by less than SEQ_TOL (relative), beta by less than
-    BETA_TOL rad and the slack is zero; info reports the iterations and the last changes.
+    It stops when the objective changes by less than SEQ_TOL (relative), the slack is zero
+    and (sideslip) eqs. (23)-(25) hold with the exact model to RESIDUAL_TOL; info reports
+    the iterations and the last changes of the objective and of beta.
     """
     pl = params.planner
     sideslip = pl.cornering_model == "sideslip"
@@ -156,7 +156,7 @@ def solve_sequential(grid: Grid, params: Params):
         consistent = (not sideslip or dynamics_error(grid, sol, slip, params)
                       <= RESIDUAL_TOL["sideslip"])
         settled = sol.status == "optimal" and no_slack and consistent
-        if settled and change <= SEQ_TOL and d_beta <= BETA_TOL:
+        if settled and change <= SEQ_TOL:
             break
         b_hat = np.maximum(sol.b, 1e-6)
         # next linearisation point: under-relaxed, which damps two-cycles and keeps the

@@ -26,6 +26,7 @@ UNIT_STEP = 0.002  # arc-length step of the unit-radius fillet (0.2 m at R = 100
 MIN_UNIT_SAMPLES = 400  # at least this many, however small the turn
 MAX_RADIUS = 1e5  # m, cap for nearly straight vertices
 MAX_MERGED_TURN = np.deg2rad(170.0)
+MIN_STRAIGHT = 1e-6  # m: shorter straights between fillets are left out
 DEVIATION_MARGIN = 0.995  # aim a little inside the bound: the output is resampled
 
 
@@ -236,18 +237,18 @@ def _assemble(pts, corners, radii, vx, vy) -> SmoothedRoute:
     pieces, spans = [], []
     current, s_at = pts[0], 0.0
 
-    def straight(a, b):
-        d = b - a
-        n = max(int(np.ceil(np.linalg.norm(d) / SAMPLE_STEP)), 1)
+    def straight(a, b, direction):  # heading from the line's direction, never from b - a
+        n = max(int(np.ceil(np.linalg.norm(b - a) / SAMPLE_STEP)), 1)
         line = np.linspace(a, b, n + 1)
-        return line[:, 0], line[:, 1], np.zeros(n + 1), np.full(n + 1, np.arctan2(d[1], d[0]))
+        return (line[:, 0], line[:, 1], np.zeros(n + 1),
+                np.full(n + 1, np.arctan2(direction[1], direction[0])))
 
     for c, r in zip(corners, radii):
         fx, fy, fk, fh = c.unit.place(c, r)
         start = np.array([fx[0], fy[0]])
         ahead = (start - current) @ c.d_in  # < 0: an end fillet reaching behind the start
-        if ahead > 1e-9:
-            pieces.append(straight(current, start))
+        if ahead > MIN_STRAIGHT:
+            pieces.append(straight(current, start, c.d_in))
             s_at += float(np.linalg.norm(start - current))
         length = float(r * abs(c.turn) * (1 + CLOTHOID_SHARE))
         spans.append((s_at, s_at + length, c.turn))
@@ -256,8 +257,8 @@ def _assemble(pts, corners, radii, vx, vy) -> SmoothedRoute:
         current = np.array([fx[-1], fy[-1]])
     last_dir = corners[-1].d_out if corners else (pts[-1] - pts[0]) / np.linalg.norm(
         pts[-1] - pts[0])
-    if (pts[-1] - current) @ last_dir > 1e-9 or not pieces:
-        pieces.append(straight(current, pts[-1]))
+    if (pts[-1] - current) @ last_dir > MIN_STRAIGHT or not pieces:
+        pieces.append(straight(current, pts[-1], last_dir))
     x, y, k, h = (np.concatenate([p[i] for p in pieces]) for i in range(4))
     # an end fillet longer than its end segment starts behind the first vertex (ends past
     # the last): the path then starts (ends) on the fillet where it passes nearest to it

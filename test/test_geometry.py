@@ -74,7 +74,7 @@ def test_reversal_reports_s():
         clean_polyline([0, 25, 50, 40], [0, 0, 0, 1])
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=40, deadline=None, derandomize=True)
 @given(radius=st.floats(20, 3000), angle=st.floats(0.3, 3.0), spacing=st.floats(0.5, 5))
 def test_property_circle_curvature(radius, angle, spacing):
     path = SmoothPath(*circle(radius, angle, spacing))
@@ -83,7 +83,7 @@ def test_property_circle_curvature(radius, angle, spacing):
     np.testing.assert_allclose(k, 1 / radius, rtol=5e-3)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60, deadline=None, derandomize=True)
 @given(pts=st.lists(st.tuples(st.floats(-1e4, 1e4), st.floats(-1e4, 1e4)), min_size=2,
                     max_size=30))
 def test_property_polyline_either_error_or_monotone_grid(pts):

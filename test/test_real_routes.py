@@ -1,0 +1,72 @@
+"""Real airport routes (../shared/data): planning with the sideslip model, the closed loop,
+and the comparison with a recorded ADS-B track."""
+
+import json
+
+import numpy as np
+import pytest
+from conftest import SHARED, shared_file
+
+from taxi_planner.cli import main
+from taxi_planner.params import Params
+from taxi_planner.plan import plan_route, resample
+from taxi_planner.route_grid import prepare_route
+from taxi_planner.routes import load_route
+from taxi_planner.tracking import MockAircraft, Reference, run_closed_loop
+
+ROUTES = ["EGPH_longest", "EGPH_r1", "EGPH_r2", "YSSY_longest", "YSSY_r1", "YSSY_r2"]
+
+
+@pytest.fixture(scope="module")
+def plans():
+    out = {}
+    for name in ROUTES:
+        route = load_route(str(shared_file("routes", f"{name}.geojson")))
+        out[name] = (route, plan_route(route, Params()))
+    return out
+
+
+@pytest.mark.parametrize("name", ROUTES)
+def test_every_shared_route_plans_optimal(plans, name):
+    route, plan = plans[name]
+    s = plan.summary
+    assert plan.cornering_model == "sideslip"
+    assert s["smoothing_max_deviation_m"] <= 5.0 + 1e-2
+    assert s["min_fillet_radius_m"] >= Params().planner.min_turn_radius
+    assert s["objective_change"] <= 1e-4 and s["iterations"] < 40  # converged, verified
+    assert s["max_motor_power_w"] <= Params().motor.power_max * (1 + 1e-4)
+    assert np.abs(plan.nose_gear_force).max() <= Params().aircraft.nose_force_max * (1 + 1e-5)
+    assert np.all(plan.v <= plan.grid.speed_limit * (1 + 1e-5))
+    # corners of 90 deg and more are driven at 10 kt or less
+    assert plan.v[np.abs(plan.grid.curvature) > 1 / 30].max() <= 5.14 + 1e-3
+    assert np.abs(plan.sideslip).max() > 0.01  # the sideslip model does use sideslip
+
+
+def test_closed_loop_on_the_longest_route(plans):
+    route, plan = plans["YSSY_longest"]
+    path = prepare_route(route, plan.params.planner).path
+    out = run_closed_loop(MockAircraft(plan.params, path,
+                                       Reference.from_resampled(resample(plan, 0.5))))
+    s = plan.summary
+    assert out["travel_time_s"] == pytest.approx(s["travel_time_s"], rel=0.02)
+    assert out["fuel_kg"] == pytest.approx(s["fuel_kg"], rel=0.03)
+    assert out["final_position_error_m"] < 5.0
+    assert out["max_cross_track_error_m"] < 1.5
+
+
+def test_compare_track_aca879(tmp_path, capsys):
+    track = shared_file("tracks", "LSZH_ACA879.geojson")
+    out = tmp_path / "cmp.json"
+    assert main(["compare-track", str(track), "--json", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    rec, t_opt, f_opt = doc["recorded"], doc["time_optimal"], doc["fuel_optimal"]
+    # the smoothed track: about the 2,949 m in 467 s of the model notes (to the take-off roll)
+    assert doc["grid"]["s"][-1] == pytest.approx(2949, rel=0.02)
+    assert rec["travel_time_s"] == pytest.approx(467, rel=0.02)
+    assert t_opt["travel_time_s"] < f_opt["travel_time_s"] < rec["travel_time_s"]
+    assert f_opt["fuel_kg"] < t_opt["fuel_kg"] < rec["fuel_kg"]
+    assert "recorded" in capsys.readouterr().out
+
+
+def test_shared_data_location():
+    assert SHARED.name == "data"
