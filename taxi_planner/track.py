@@ -1,6 +1,7 @@
 """Recorded taxi tracks (ADS-B): smoothing, the recorded speed profile, and its time and fuel.
 
-Positions are noisy (several metres), so x(t) and y(t) are each fitted by a cubic smoothing
+Positions are noisy (several metres) and can jump between sources, so x(t) and y(t) are
+first median-filtered (MEDIAN_WINDOW samples), then each fitted by a cubic smoothing
 spline whose weight is chosen by generalised cross-validation (scipy's
 make_smoothing_spline); speed is the spline's derivative. A smoothing spline minimises
 curvature energy for its fit, so it does not invent wiggles. Standing still (speed below
@@ -15,19 +16,24 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.interpolate import make_smoothing_spline
+from scipy.ndimage import median_filter
 
 from . import model
 from .errors import InputError
-from .geometry import REVERSAL_ANGLE, Grid, SmoothPath, build_grid
+from .geometry import REVERSAL_ANGLE, Grid, ProfilePath, build_grid
 from .params import Params
 from .plan import plan_on_grid
 from .routes import RouteInput
 from .sideslip import sideslip_from_speeds
+from .smoothing import smooth_polyline
 
 STOP_SPEED = 0.5  # m/s: slower than this counts as standing still
+MEDIAN_WINDOW = 7  # samples of the running median taken before smoothing
 TAKEOFF_SPEED = 20.0  # m/s (39 kt): faster than any taxiing; the take-off roll starts here
 SAMPLE_DT = 1.0  # s, the smoothed track's time step
-PATH_STEP = 5.0  # m, spacing of the points the path is splined through
+PATH_STEP = 15.0  # m, spacing of the track points the path is fitted to
+TRACK_DEVIATION = 5.0  # m, the fitted path stays this close to the smoothed track
+TRACK_MIN_RADIUS = 4.0  # m
 MIN_ADVANCE = 2.0  # m, a sample closer than this to the previous kept one is jitter
 
 
@@ -52,7 +58,11 @@ def smooth_track(route: RouteInput) -> RecordedTrack:
     if t.size < 5 or np.any(np.diff(t) <= 0):
         raise InputError(f"{route.where}: properties.times_s must increase strictly "
                          f"(and hold at least 5 samples)")
-    sx, sy = make_smoothing_spline(t, route.x), make_smoothing_spline(t, route.y)
+    # a running median first: ADS-B positions can alternate between sources (jumps of tens of
+    # metres back and forth), which a least-squares smoother would follow
+    mx = median_filter(route.x, size=MEDIAN_WINDOW, mode="nearest")
+    my = median_filter(route.y, size=MEDIAN_WINDOW, mode="nearest")
+    sx, sy = make_smoothing_spline(t, mx), make_smoothing_spline(t, my)
     tt = np.arange(t[0], t[-1] + 1e-9, SAMPLE_DT)
     v = np.hypot(sx.derivative()(tt), sy.derivative()(tt))
     fast = np.flatnonzero(v > TAKEOFF_SPEED)
@@ -84,8 +94,12 @@ def track_path(track: RecordedTrack):
         dropped = float(np.sum(np.hypot(np.diff(x[:start + 1]), np.diff(y[:start + 1]))))
         x, y, v = x[start:], y[start:], v[start:]
     s = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
+    # the path: the track every PATH_STEP, its corners filleted (clothoid-arc-clothoid within
+    # TRACK_DEVIATION of it): clean curvature from noisy points
     knots = np.linspace(0.0, s[-1], max(int(s[-1] / PATH_STEP), 2) + 1)
-    path = SmoothPath(np.interp(knots, s, x), np.interp(knots, s, y), track.where)
+    fit = smooth_polyline(np.interp(knots, s, x), np.interp(knots, s, y), TRACK_MIN_RADIUS,
+                          TRACK_DEVIATION, track.where)
+    path = ProfilePath(fit.s, fit.x, fit.y, fit.heading, fit.curvature, track.where)
     return path, s * path.length / s[-1], v, dropped
 
 
