@@ -23,7 +23,7 @@ from taxi_planner import model  # noqa: E402
 from taxi_planner.params import Params  # noqa: E402
 from taxi_planner.plan import plan_route  # noqa: E402
 from taxi_planner.reference import ReferenceRoute  # noqa: E402
-from taxi_planner.routes import RouteInput  # noqa: E402
+from taxi_planner.routes import RouteInput, load_route  # noqa: E402
 from taxi_planner.table2 import SETUPS  # noqa: E402
 
 
@@ -62,7 +62,8 @@ def main() -> None:
         scale = route_of_size(factor).length / ReferenceRoute().length
         for name, eps, heat, _ in SETUPS:
             heat = None if heat is None else heat * scale  # the HT budget per metre of route
-            params = Params().replace("planner", epsilon=eps, heat_limit=heat)
+            params = Params().replace("planner", epsilon=eps, heat_limit=heat,
+                                      cornering_model="paper", power_model="line")
             wall, plan = median_time(partial(plan_route, route, params), repeats)
             n = plan.grid.n_points
             peer = ""
@@ -79,5 +80,21 @@ def main() -> None:
                   flush=True)
 
 
+def bench_default_model() -> None:
+    """The default models (sideslip cornering, exact power) on the reference and real routes."""
+    shared = Path(__file__).resolve().parents[2] / "shared" / "data" / "routes"
+    routes = [("reference", "reference")] + [(p.stem, str(p)) for p in sorted(
+        shared.glob("*.geojson"))]
+    print("\ndefault models (sideslip, exact power), fuel-optimal, median of 3")
+    print(f"{'route':>14} {'points':>7} {'median ms':>10} {'iterations':>10} {'us/point':>9}")
+    for name, spec in routes:
+        route = load_route(spec)
+        wall, plan = median_time(partial(plan_route, route, Params()), 3)
+        n = plan.grid.n_points
+        print(f"{name:>14} {n:7d} {wall * 1e3:10.1f} {plan.summary['iterations']:10d} "
+              f"{wall / n * 1e6:9.1f}", flush=True)
+
+
 if __name__ == "__main__":
     main()
+    bench_default_model()

@@ -10,6 +10,7 @@ the nose force by F_yf,max, sqrt(b) by v_ref.
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass
 
 import cvxpy as cp
@@ -27,7 +28,8 @@ VERBOSE = False
 SMOOTHING = 1e-5  # weight of the total variation of a (s^2/m) in the scaled objective
 BETA_MAX = 0.8  # rad, physical bound on a free sideslip
 BETA_TRUST = 0.2  # rad, trust region of a free sideslip around its linearisation point
-BETA_SMOOTHING = 1e-3  # weight of the total variation of beta' (m) in the scaled objective
+BETA_SMOOTHING = 1e-2  # weight of the total variation of beta' (m) in the scaled objective
+EFFORT_SMOOTHING = 1e-4  # weight of the total variation of F_yf and T_r - T_l (scaled)
 SOLVER_OPTS = dict(tol_gap_abs=1e-6, tol_gap_rel=1e-6, tol_feas=1e-7)
 
 
@@ -197,11 +199,16 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     # linear cost does not see; a tiny total-variation term on a picks the smooth optimum.
     smoothing = SMOOTHING * cp.norm1(cp.diff(a))
     penalty = elastic * cp.sum(sigma) if elastic is not None else 0.0
-    if free:  # central differences leave an odd-even mode in beta: a tiny variation term
-        penalty = penalty + BETA_SMOOTHING * cp.norm1(cp.diff(dbeta))
+    if free:  # central differences leave an odd-even mode in beta; with beta free, how the
+        # lateral force and yaw moment are shared is degenerate: tiny variation terms pick
+        # the smooth optimum
+        penalty = penalty + BETA_SMOOTHING * cp.norm1(cp.diff(dbeta)) + EFFORT_SMOOTHING * (
+            cp.norm1(cp.diff(f)) + cp.norm1(cp.diff(tr - tl)))
     problem = cp.Problem(cp.Minimize(objective / cost_scale + smoothing + penalty), cons)
     try:
-        problem.solve(solver=cp.CLARABEL, verbose=VERBOSE, **SOLVER_OPTS)
+        with warnings.catch_warnings():  # the status is handled below; no stray warnings
+            warnings.simplefilter("ignore", UserWarning)
+            problem.solve(solver=cp.CLARABEL, verbose=VERBOSE, **SOLVER_OPTS)
     except cp.error.SolverError:
         nan = np.full(n, np.nan)
         return Solution("solver_error", np.nan, nan, nan, nan, nan, nan, np.nan, np.nan,
