@@ -12,7 +12,7 @@ import sys
 
 import numpy as np
 
-from .errors import InfeasibleError, InputError, VerificationError
+from .errors import InputError, OneLineArgumentParser, report
 from .params import CORNERING_MODELS, check_value, load_params
 from .plan import Plan, plan_route
 from .routes import load_route
@@ -20,14 +20,9 @@ from .table2 import table2
 from .track import compare
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line, exit 2, as for every other bad input
-        raise InputError(message)
-
-
 def _parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="taxi-plan", description=__doc__.splitlines()[0])
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    p = OneLineArgumentParser(prog="taxi-plan", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True, parser_class=OneLineArgumentParser)
     plan = sub.add_parser("plan", help="plan one route")
     plan.add_argument("route", help="reference, a .csv (x,y in m) or a .geojson (lon/lat)")
     plan.add_argument("--config", help="ROS 2 params file (default: built-in parameters)")
@@ -168,18 +163,8 @@ def main(argv: list[str] | None = None) -> int:
         args = _parser().parse_args(argv)
         commands = {"plan": cmd_plan, "table2": cmd_table2, "compare-track": cmd_compare}
         return commands[args.command](args)
-    except InputError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except InfeasibleError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 3
-    except VerificationError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 4
-    except Exception as exc:  # noqa: BLE001 - never a traceback for a user
-        print(f"error: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
-        return 1
+    except Exception as exc:  # noqa: BLE001 - one line and an exit code, never a traceback
+        return report(exc, sys.stderr)
 
 
 if __name__ == "__main__":

@@ -7,7 +7,6 @@ and executed time and fuel are printed side by side.
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import sys
@@ -19,17 +18,12 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
-from ..errors import InfeasibleError, InputError
+from ..errors import InfeasibleError, InputError, OneLineArgumentParser, report
 from ..params import check_value
 from .convert import LATCHED
 from .mock_aircraft_node import MockAircraftNode
 from .planner_node import PlannerNode
 from .route_publisher_node import RoutePublisherNode
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):
-        raise InputError(message)
 
 
 def _values(msg) -> dict[str, str]:
@@ -126,7 +120,7 @@ def _print_summary(result: dict, out) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = _Parser(prog="taxi-demo", description=__doc__.splitlines()[0])
+    parser = OneLineArgumentParser(prog="taxi-demo", description=__doc__.splitlines()[0])
     parser.add_argument("--route", default="reference",
                         help="reference, a .csv (x,y in m) or a .geojson (lon/lat)")
     parser.add_argument("--json", help="write the summary JSON to FILE, or - for stdout")
@@ -145,15 +139,8 @@ def main(argv: list[str] | None = None) -> int:
         out = sys.stderr if args.json == "-" else sys.stdout
         result = run_demo(args.route, args.epsilon, args.heat_limit, args.time_scale,
                           progress=sys.stderr)
-    except InputError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except InfeasibleError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 3
-    except TimeoutError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
+    except Exception as exc:  # noqa: BLE001 - one line and an exit code, never a traceback
+        return report(exc, sys.stderr)
     _print_summary(result, out)
     if args.json:
         text = json.dumps(result, indent=1)
