@@ -54,7 +54,6 @@ class Gains:
     k_v: float = 0.4  # 1/s, speed (critically damped with k_s)
     k_course: float = 1.5  # rad/rad, course error
     k_y: float = 0.5  # 1/s, cross-track (Stanley: atan(k_y e / v))
-    k_r: float = 1.0  # 1/s, yaw-rate feedback on differential torque (toward kappa v)
     v_soft: float = 1.0  # m/s, floor of v in the Stanley term
 
 
@@ -64,12 +63,11 @@ class PathProjector:
     def __init__(self, path: SmoothPath):
         table = path.table()
         self.s, self.x, self.y, self.heading = (table[k] for k in ("s", "x", "y", "heading"))
-        self.curvature = table["curvature"]
         self.length = path.length
         self._i = 0
 
     def project(self, x: float, y: float) -> tuple[float, float, float]:
-        """(s, cross-track error (m, + left of the path), path heading, curvature)."""
+        """(s, cross-track error (m, + left of the path), path heading) at the match."""
         lo = max(self._i - 400, 0)
         hi = min(self._i + 400, self.s.size)
         d2 = (self.x[lo:hi] - x) ** 2 + (self.y[lo:hi] - y) ** 2
@@ -79,8 +77,7 @@ class PathProjector:
         dx, dy = x - self.x[i], y - self.y[i]
         along = dx * math.cos(h) + dy * math.sin(h)
         cross = -dx * math.sin(h) + dy * math.cos(h)
-        return (float(np.clip(self.s[i] + along, 0.0, self.length)), cross, h,
-                float(self.curvature[i]))
+        return float(np.clip(self.s[i] + along, 0.0, self.length)), cross, h
 
 
 def _wrap(angle: float) -> float:
@@ -115,16 +112,16 @@ class MockAircraft:
     def command(self) -> Command:
         g, ac, st = self.gains, self.params.aircraft, self.state
         s_ref, v_ref, t_l, t_r, delta_ff = self.reference.at(self.time)
-        s, cross, heading, kappa = self.projector.project(st.x, st.y)
+        s, cross, heading = self.projector.project(st.x, st.y)
         self.s, self.cross_track, self.along_error = s, cross, s_ref - s
         speed = math.hypot(st.vx, st.vy)
         extra = ac.wheel_radius * ac.mass * (g.k_s * (s_ref - s) + g.k_v * (v_ref - speed))
         course = st.psi + math.atan2(st.vy, max(st.vx, 1e-3))
         steer = (delta_ff - g.k_course * _wrap(course - heading)
                  - math.atan(g.k_y * cross / max(speed, g.v_soft)))
-        # differential torque: hold the yaw rate near kappa v (eq. 3's a (T_r - T_l) / R_R)
-        diff = ac.wheel_radius / ac.half_track * ac.yaw_inertia * g.k_r * (kappa * speed - st.r)
-        return Command(t_l + 0.5 * (extra - diff), t_r + 0.5 * (extra + diff), steer)
+        # no yaw-rate feedback on differential torque: in tight corners the planned yaw rate
+        # is (kappa - beta') v, and pulling it toward kappa v fought the planned sideslip
+        return Command(t_l + 0.5 * extra, t_r + 0.5 * extra, steer)
 
     def step(self) -> None:
         """One control and integration step of 1/rate_hz seconds."""

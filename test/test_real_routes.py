@@ -42,8 +42,9 @@ def test_every_shared_route_plans_optimal(plans, name):
     assert np.abs(plan.sideslip).max() > 0.01  # the sideslip model does use sideslip
 
 
-def test_closed_loop_on_the_longest_route(plans):
-    route, plan = plans["YSSY_longest"]
+@pytest.mark.parametrize("name", ROUTES)
+def test_closed_loop_on_every_shared_route(plans, name):
+    route, plan = plans[name]
     path = prepare_route(route, plan.params.planner).path
     out = run_closed_loop(MockAircraft(plan.params, path,
                                        Reference.from_resampled(resample(plan, 0.5))))
