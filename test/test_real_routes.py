@@ -71,3 +71,16 @@ def test_compare_track_aca879(tmp_path, capsys):
 
 def test_shared_data_location():
     assert SHARED.name == "data"
+
+
+def test_compare_track_ent57bw_standstill_and_pushback(tmp_path):
+    """ENT57BW stood still for minutes and was pushed back: both are taken out of the speed
+    profile and reported; the recorded total matches the model notes' 669 s."""
+    track = shared_file("tracks", "LSZH_ENT57BW.geojson")
+    out = tmp_path / "cmp.json"
+    assert main(["compare-track", str(track), "--json", str(out)]) == 0
+    rec = json.loads(out.read_text())["recorded"]
+    assert rec["stopped_time_s"] > 150
+    assert rec["stopped_fuel_kg"] == pytest.approx(0.02 * rec["stopped_time_s"])
+    assert rec["pushback_left_out_m"] > 0
+    assert rec["total_time_s"] == pytest.approx(669, rel=0.05)
