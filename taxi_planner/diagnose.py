@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from .geometry import Grid
-from .model import EffortMap, heat_integral, interval_times
+from .model import EffortMap, heat_integral, interval_times, power_torque_limit
 from .optimize import solve
 from .params import Params
 
@@ -22,8 +22,7 @@ def power_cap(b: np.ndarray, grid: Grid, params: Params) -> np.ndarray:
     mo, ac = params.motor, params.aircraft
     if params.planner.power_model == "line":
         return mo.torque_max - mo.power_slope * (b - mo.power_knee)  # eq. (28)
-    outer = 1 + ac.half_track * np.abs(grid.curvature)[:, None]  # the faster wheel, eq. (12)
-    return mo.power_max * ac.wheel_radius / (outer * np.sqrt(np.maximum(b, 1e-12)))
+    return power_torque_limit(b, grid.curvature[:, None], ac, mo)  # eq. (12)
 
 
 def steady_violations(grid: Grid, effort: EffortMap, params: Params, b: np.ndarray):

@@ -192,6 +192,19 @@ def wheel_speed_factors(curvature: np.ndarray, ac: Aircraft):
     return 1 - ac.half_track * curvature, 1 + ac.half_track * curvature
 
 
+def wheel_powers(torque_l, torque_r, v, curvature, ac: Aircraft):
+    """Motor powers (P_l, P_r) in W with the true wheel speeds (1 -/+ a kappa) v / R_R."""
+    w_l, w_r = wheel_speed_factors(curvature, ac)
+    return motor_power(torque_l, v * w_l, ac), motor_power(torque_r, v * w_r, ac)
+
+
+def power_torque_limit(b, curvature, ac: Aircraft, mo: Motor):
+    """Torque in N m that eq. (12) allows the faster wheel at b = v^2:
+    P_max R_R / ((1 + a |kappa|) sqrt b)."""
+    outer = 1 + ac.half_track * np.abs(curvature)
+    return mo.power_max * ac.wheel_radius / (outer * np.sqrt(np.maximum(b, 1e-12)))
+
+
 def fuel_flow(torque_l, torque_r, v, ac: Aircraft, apu: Apu) -> np.ndarray:
     """APU fuel flow in kg/s, eq. (14); braking power is dissipated, not stored."""
     drive = (np.maximum(motor_power(torque_l, v, ac), 0)

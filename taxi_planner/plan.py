@@ -186,9 +186,7 @@ def _post_process(grid: Grid, params: Params, slip: model.Sideslip, sol) -> Plan
     t = np.concatenate([[0.0], np.cumsum(dt)])
     f_l, f_r = model.main_gear_forces(grid.curvature, slip, ac)
     delta = model.steering_angle(sol.nose_force, grid.curvature, slip, ac)
-    w_l, w_r = model.wheel_speed_factors(grid.curvature, ac)  # true wheel speeds for power
-    p_l = model.motor_power(sol.torque_l, v * w_l, ac)
-    p_r = model.motor_power(sol.torque_r, v * w_r, ac)
+    p_l, p_r = model.wheel_powers(sol.torque_l, sol.torque_r, v, grid.curvature, ac)
     flow = model.fuel_flow(sol.torque_l, sol.torque_r, v, ac, apu)
     temp_l = model.temperature(sol.torque_l, dt, mo)
     temp_r = model.temperature(sol.torque_r, dt, mo)

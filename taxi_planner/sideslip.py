@@ -16,7 +16,7 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
 from .geometry import Grid
-from .model import Sideslip
+from .model import Sideslip, power_torque_limit
 from .optimize import derivative_matrix, second_derivative_matrix
 from .params import Params
 
@@ -49,9 +49,7 @@ def steady_cornering_limit(grid: Grid, params: Params) -> np.ndarray:
                                                 + ac.main_gear_x * main)
     t_sum = ac.wheel_radius * ac.rolling_resistance
     torque = 0.5 * (abs(t_sum) + np.abs(t_diff))
-    outer = 1 + ac.half_track * np.abs(kappa)
-    cap = np.minimum(mo.torque_max,
-                     mo.power_max * ac.wheel_radius / (outer * np.sqrt(np.maximum(b, 1e-12))))
+    cap = np.minimum(mo.torque_max, power_torque_limit(b, kappa, ac, mo))
     ok = torque <= cap
     ok[:, 0] = True  # creeping is always taken as possible; the solve will say if not
     last = N_SPEEDS - 1 - np.argmax(ok[:, ::-1], axis=1)

@@ -117,8 +117,7 @@ def evaluate_profile(grid: Grid, v: np.ndarray, params: Params) -> dict:
     eff = model.effort_map(grid.curvature, grid.curvature_rate, slip, ac).efforts(a, b)
     dt = model.interval_times(grid.s, v)
     flow = model.fuel_flow(eff[:, 0], eff[:, 1], v, ac, apu)
-    w_l, w_r = model.wheel_speed_factors(grid.curvature, ac)
-    power = np.maximum(np.abs(eff[:, 0] * w_l), np.abs(eff[:, 1] * w_r)) * v / ac.wheel_radius
+    power = np.maximum(*np.abs(model.wheel_powers(eff[:, 0], eff[:, 1], v, grid.curvature, ac)))
     return {"travel_time_s": float(dt.sum()),
             "fuel_kg": float(np.sum(dt * 0.5 * (flow[1:] + flow[:-1]))),
             "max_torque_nm": float(np.abs(eff[:, :2]).max()),
