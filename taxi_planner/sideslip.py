@@ -12,6 +12,8 @@ changing is sequential convex programming.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
@@ -88,6 +90,24 @@ def _newton(f, x, *, iterations=40, max_step=0.1):
     return x
 
 
+def _body_turn_rate(beta: float, alpha: float, bh: float, aw: float) -> float:
+    """rho with _mean_slip(beta, rho) = alpha: scalar Newton with the analytic slope, from the
+    small-angle solution rho ~ (sin beta + tan alpha cos beta) / b_h (the ODE's inner loop)."""
+    sb, cb = math.sin(beta), math.cos(beta)
+    r = (sb + math.tan(alpha) * cb) / bh
+    for _ in range(40):
+        n, d1, d2 = sb - bh * r, cb - aw * r, cb + aw * r
+        f = -0.5 * (math.atan(n / d1) + math.atan(n / d2)) - alpha
+        slope = -0.5 * ((aw * n - bh * d1) / (d1 * d1 + n * n)
+                        + (-aw * n - bh * d2) / (d2 * d2 + n * n))
+        step = f / slope if slope != 0 and math.isfinite(f / slope) else 0.0
+        step = max(-0.1, min(0.1, step))
+        r -= step
+        if abs(step) < 1e-13:
+            break
+    return r
+
+
 def sideslip_from_speeds(grid: Grid, b: np.ndarray, params: Params) -> Sideslip:
     """The model's beta(s), beta'(s), beta''(s) for speeds b (m^2/s^2) along the grid.
 
@@ -107,9 +127,8 @@ def sideslip_from_speeds(grid: Grid, b: np.ndarray, params: Params) -> Sideslip:
     alpha = gaussian_filter1d(np.interp(s, grid.s, alpha_grid), ALPHA_SIGMA / STEP,
                               mode="nearest")
 
-    def rho(beta, k):  # from the small-angle solution rho ~ (sin beta + tan alpha cos beta) / b_h
-        guess = (np.sin(beta) + np.tan(alpha[k]) * np.cos(beta)) / ac.main_gear_x
-        return float(_newton(lambda r: _mean_slip(beta, r, ac) - alpha[k], guess))
+    def rho(beta, k):
+        return _body_turn_rate(beta, float(alpha[k]), ac.main_gear_x, ac.half_track)
 
     beta = np.empty(s.size)
     beta[0] = float(_newton(lambda x: _mean_slip(x, kappa[0], ac) - alpha[0],
