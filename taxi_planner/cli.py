@@ -7,12 +7,12 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import sys
 
 import numpy as np
 
-from .errors import InputError, OneLineArgumentParser, report
+from .cli_support import OneLineArgumentParser, report, write_json
+from .errors import InputError
 from .params import CORNERING_MODELS, check_value, load_params
 from .plan import Plan, plan_route
 from .routes import load_route
@@ -41,18 +41,6 @@ def _parser() -> argparse.ArgumentParser:
     tab = sub.add_parser("table2", help="the paper's Table II on the reference route")
     tab.add_argument("--json", help="write rows as JSON to FILE, or - for stdout")
     return p
-
-
-def _write_json(data: dict, target: str) -> None:
-    text = json.dumps(data, indent=1)
-    if target == "-":
-        print(text)
-        return
-    try:
-        with open(target, "w") as fh:
-            fh.write(text)
-    except OSError as exc:
-        raise InputError(f"{target}: cannot write ({exc.strerror})") from None
 
 
 def _write_csv(plan: Plan, target: str) -> None:
@@ -96,7 +84,7 @@ def cmd_plan(args) -> int:
     params = params.replace("planner", **overrides)
     plan = plan_route(load_route(args.route), params)
     if args.json:
-        _write_json(plan.to_dict(), args.json)
+        write_json(plan.to_dict(), args.json)
     if args.csv:
         _write_csv(plan, args.csv)
     if args.plot:
@@ -111,7 +99,7 @@ def cmd_plan(args) -> int:
 def cmd_table2(args) -> int:
     rows = table2()
     if args.json:
-        _write_json({"rows": rows}, args.json)
+        write_json({"rows": rows}, args.json)
     out = sys.stderr if args.json == "-" else sys.stdout
     print(f"{'setup':6}{'eps':>5}{'E_h,max':>12}{'time [s]':>10}{'paper':>8}"
           f"{'fuel [kg]':>11}{'paper':>7}", file=out)
@@ -147,7 +135,7 @@ def cmd_compare(args) -> int:
           f"kg (standstill {rec['stopped_time_s']:.0f} s at idle, {rec['stopped_fuel_kg']:.3f} "
           f"kg); recorded profile within the e-taxi limits: {rec['within_limits']}", file=out)
     if args.json:
-        _write_json({"recorded": rec, **{k: p.summary for k, p in plans.items()},
+        write_json({"recorded": rec, **{k: p.summary for k, p in plans.items()},
                      "grid": {"s": grid.s.tolist()},
                      "recorded_speed": np.interp(grid.s, s_rec, v_rec).tolist(),
                      **{f"{k}_speed": p.v.tolist() for k, p in plans.items()}}, args.json)

@@ -7,7 +7,6 @@ and executed time and fuel are printed side by side.
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 import time
@@ -18,7 +17,8 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
-from ..errors import InfeasibleError, InputError, OneLineArgumentParser, report
+from ..cli_support import OneLineArgumentParser, report, write_json
+from ..errors import InfeasibleError, InputError
 from ..params import check_value
 from .convert import LATCHED
 from .mock_aircraft_node import MockAircraftNode
@@ -139,16 +139,11 @@ def main(argv: list[str] | None = None) -> int:
         out = sys.stderr if args.json == "-" else sys.stdout
         result = run_demo(args.route, args.epsilon, args.heat_limit, args.time_scale,
                           progress=sys.stderr)
+        _print_summary(result, out)
+        if args.json:
+            write_json(result, args.json)
     except Exception as exc:  # noqa: BLE001 - one line and an exit code, never a traceback
         return report(exc, sys.stderr)
-    _print_summary(result, out)
-    if args.json:
-        text = json.dumps(result, indent=1)
-        if args.json == "-":
-            print(text)
-        else:
-            with open(args.json, "w") as fh:
-                fh.write(text)
     return 0
 
 
