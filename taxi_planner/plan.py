@@ -296,6 +296,7 @@ def plan_route(route: RouteInput, params: Params) -> Plan:
     started = time.perf_counter()
     prepared = prepare_route(route, params.planner)
     plan = plan_on_grid(prepared.grid, params, started=started)
+    plan.summary["pushback_left_out_m"] = prepared.pushback_left_out_m
     if prepared.smoothed is not None:
         plan.summary["smoothing_max_deviation_m"] = prepared.smoothed.max_deviation
         plan.summary["min_fillet_radius_m"] = min((c[3] for c in prepared.smoothed.corners),

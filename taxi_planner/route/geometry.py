@@ -15,6 +15,7 @@ from ..params import Planner
 
 REVERSAL_ANGLE = np.deg2rad(150.0)  # a vertex turning more than this is a hairpin
 TABLE_STEP = 0.25  # m, arc-length table resolution
+MIN_CLOTHOID_INTERVALS = 4  # grid intervals at least in every piece where curvature changes
 
 
 @dataclass(frozen=True)
@@ -43,11 +44,11 @@ class Grid:
                 ("s", "x", "y", "heading", "curvature", "curvature_rate", "speed_limit")}
 
 
-def clean_polyline(x, y, where: str = "route") -> tuple[np.ndarray, np.ndarray]:
+def clean_points(x, y, where: str = "route") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Check input points and drop exact consecutive repeats (zero-length segments).
 
-    Raises InputError naming the pose index (and s in m) of NaN/inf values, too few distinct
-    points, or a reversal (a vertex that turns back by more than 150 degrees).
+    Returns x, y and, per point kept, its pose index in the input. Raises InputError naming
+    the pose index of NaN/inf values, or too few distinct points.
     """
     x = np.asarray(x, dtype=float).ravel()
     y = np.asarray(y, dtype=float).ravel()
@@ -60,19 +61,81 @@ def clean_polyline(x, y, where: str = "route") -> tuple[np.ndarray, np.ndarray]:
         raise InputError(f"{where}: needs at least 2 points, got {x.size}")
     step = np.hypot(np.diff(x), np.diff(y))
     keep = np.concatenate([[True], step > 1e-9])
-    index = np.flatnonzero(keep)
-    x, y = x[keep], y[keep]
-    if x.size < 2:
+    if keep.sum() < 2:
         raise InputError(f"{where}: all {keep.size} points are identical")
-    dx, dy = np.diff(x), np.diff(y)
-    seg = np.hypot(dx, dy)
-    turn = np.abs(np.angle(np.exp(1j * np.diff(np.arctan2(dy, dx)))))
-    if turn.size and turn.max() > REVERSAL_ANGLE:
-        k = int(np.argmax(turn))
-        s_at = float(np.sum(seg[: k + 1]))
-        raise InputError(f"{where}: reversal at pose {int(index[k + 1])} (s = {s_at:,.1f} m): "
-                         f"the route turns back by {np.rad2deg(turn[k]):.0f} deg")
+    return x[keep], y[keep], np.flatnonzero(keep)
+
+
+def vertex_turns(x, y) -> np.ndarray:
+    """Absolute heading change (rad) at each interior vertex of a polyline without repeats."""
+    heading = np.arctan2(np.diff(y), np.diff(x))
+    return np.abs(np.angle(np.exp(1j * np.diff(heading))))
+
+
+def reversals(x, y) -> np.ndarray:
+    """Indices of the interior vertices that turn back by more than REVERSAL_ANGLE."""
+    return np.flatnonzero(vertex_turns(x, y) > REVERSAL_ANGLE) + 1
+
+
+def check_reversals(x, y, pose: np.ndarray, where: str, first_pose: int = 0) -> None:
+    """InputError naming the first reversal (pose index in the input, s in m), if any."""
+    back = reversals(x, y)
+    if back.size:
+        k = int(back[0])
+        s_at = float(np.sum(np.hypot(np.diff(x[:k + 1]), np.diff(y[:k + 1]))))
+        turn = np.rad2deg(vertex_turns(x, y)[k - 1])
+        raise InputError(f"{where}: reversal at pose {first_pose + int(pose[k])} "
+                         f"(s = {s_at:,.1f} m): the route turns back by {turn:.0f} deg")
+
+
+def clean_polyline(x, y, where: str = "route") -> tuple[np.ndarray, np.ndarray]:
+    """Check input points and drop exact consecutive repeats (zero-length segments).
+
+    Raises InputError naming the pose index (and s in m) of NaN/inf values, too few distinct
+    points, or a reversal (a vertex that turns back by more than 150 degrees).
+    """
+    x, y, pose = clean_points(x, y, where)
+    check_reversals(x, y, pose, where)
     return x, y
+
+
+def segment_distance(px, py, ax, ay, bx, by) -> np.ndarray:
+    """Distance (m) from points p to segments [a, b], elementwise (broadcasting)."""
+    dx, dy = bx - ax, by - ay
+    den = np.maximum(dx * dx + dy * dy, 1e-300)
+    t = np.clip(((px - ax) * dx + (py - ay) * dy) / den, 0.0, 1.0)
+    return np.hypot(ax + t * dx - px, ay + t * dy - py)
+
+
+def simplify_polyline(x, y, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """Douglas-Peucker: the vertices to keep so that every dropped one lies within tol (m) of
+    the simplified polyline.
+
+    Returns the kept indices (ends included) and, per simplified segment, the largest
+    distance (m) of the points it replaces from it. Every point of a simplified segment is
+    then also within that distance of the original polyline (the original crosses the normal
+    through it), so distances to the simplified polyline bound those to the original. Dense
+    samples of a polyline simplify to its own vertices: the farthest sample from a chord is
+    always a vertex.
+    """
+    n = x.size
+    keep = np.zeros(n, dtype=bool)
+    keep[[0, n - 1]] = True
+    error = np.zeros(n)  # at each kept vertex: that of the simplified segment starting there
+    stack = [(0, n - 1)]
+    while stack:
+        i, j = stack.pop()
+        if j - i < 2:
+            continue
+        d = segment_distance(x[i + 1:j], y[i + 1:j], x[i], y[i], x[j], y[j])
+        k = int(np.argmax(d))
+        if d[k] > tol:
+            keep[i + 1 + k] = True
+            stack += [(i, i + 1 + k), (i + 1 + k, j)]
+        else:
+            error[i] = d[k]
+    idx = np.flatnonzero(keep)
+    return idx, error[idx[:-1]]
 
 
 class SmoothPath:
@@ -114,10 +177,15 @@ class SmoothPath:
 
 class ProfilePath:
     """A path known exactly by samples of position, heading and (piecewise-linear) curvature,
-    as from the corner smoother; the same interface as SmoothPath."""
+    as from the corner smoother; the same interface as SmoothPath.
 
-    def __init__(self, s, x, y, heading, curvature, where: str = "route"):
+    breaks, if given: the arc lengths (m, samples among s, ends included) where the
+    curvature profile has a kink (fillet, clothoid and arc junctions); it is linear between.
+    """
+
+    def __init__(self, s, x, y, heading, curvature, where: str = "route", breaks=None):
         self._s, self._x, self._y = np.asarray(s), np.asarray(x), np.asarray(y)
+        self.breaks = None if breaks is None else np.asarray(breaks, dtype=float)
         self._heading, self._kappa = np.asarray(heading), np.asarray(curvature)
         self._rate = np.gradient(self._kappa, self._s)
         self.where = where
@@ -130,10 +198,15 @@ class ProfilePath:
         def at(a):
             return np.interp(s, self._s, a)
 
-        mid = np.interp(s, 0.5 * (self._s[1:] + self._s[:-1]), np.diff(self._kappa)
-                        / np.diff(self._s))
+        # kappa is linear between samples: its rate is that of the sample interval holding
+        # s, and at a sample the mean of the two intervals meeting there
+        q = np.asarray(s, dtype=float)
+        slope = np.diff(self._kappa) / np.diff(self._s)
+        i = np.clip(np.searchsorted(self._s, q, side="right") - 1, 0, slope.size - 1)
+        on = (q == self._s[i]) & (i > 0)
+        rate = np.where(on, 0.5 * (slope[i] + slope[np.maximum(i - 1, 0)]), slope[i])
         return dict(x=at(self._x), y=at(self._y), heading=at(self._heading),
-                    curvature=at(self._kappa), curvature_rate=mid)
+                    curvature=at(self._kappa), curvature_rate=rate)
 
     def table(self) -> dict[str, np.ndarray]:
         return dict(s=self._s, **self.sample(self._s))
@@ -154,6 +227,23 @@ def grid_nodes(s_table: np.ndarray, curved: np.ndarray, ds_straight: float,
     return np.concatenate(pieces)
 
 
+def piece_nodes(breaks: np.ndarray, kappa: np.ndarray, planner: Planner) -> np.ndarray:
+    """Grid nodes on a path whose curvature is linear between breaks (m; kappa there, 1/m).
+
+    Every break is a node, so no grid step spans a change of curvature. A piece is split
+    evenly at ds_curve if it curves more than 1/curve_radius at either end, else at
+    ds_straight; a clothoid (curvature changing) gets at least MIN_CLOTHOID_INTERVALS.
+    """
+    a, b = breaks[:-1], breaks[1:]
+    curved = np.maximum(np.abs(kappa[:-1]), np.abs(kappa[1:])) > 1.0 / planner.curve_radius
+    step = np.where(curved, planner.ds_curve, planner.ds_straight)
+    clothoid = np.abs(kappa[1:] - kappa[:-1]) > 1e-12
+    n = np.maximum(np.ceil((b - a) / step - 1e-9).astype(int),
+                   np.where(clothoid, MIN_CLOTHOID_INTERVALS, 1))
+    pieces = [np.linspace(lo, hi, k + 1)[:-1] for lo, hi, k in zip(a, b, n)]
+    return np.concatenate(pieces + [breaks[-1:]])
+
+
 def speed_limits(curvature: np.ndarray, planner: Planner,
                  extra_limit: np.ndarray | None = None) -> np.ndarray:
     """Speed limit in m/s at each point: straight limit, lateral acceleration, given limits."""
@@ -166,13 +256,18 @@ def speed_limits(curvature: np.ndarray, planner: Planner,
 
 
 def build_grid(path: SmoothPath | ProfilePath, planner: Planner, limit_at=None) -> Grid:
-    """Resample the path onto the paper's grid (ds_curve in curves, ds_straight on straights).
+    """Resample the path onto the paper's grid (ds_curve in curves, ds_straight on straights;
+    on a path with curvature breaks, a node at every break: piece_nodes).
 
     limit_at, if given, maps arc lengths (m) to extra speed limits (m/s), e.g. from the route.
     """
-    table = path.table()
-    curved = np.abs(table["curvature"]) > 1.0 / planner.curve_radius
-    s = grid_nodes(table["s"], curved, planner.ds_straight, planner.ds_curve)
+    breaks = getattr(path, "breaks", None)
+    if breaks is not None:
+        s = piece_nodes(breaks, path.sample(breaks)["curvature"], planner)
+    else:
+        table = path.table()
+        curved = np.abs(table["curvature"]) > 1.0 / planner.curve_radius
+        s = grid_nodes(table["s"], curved, planner.ds_straight, planner.ds_curve)
     geo = path.sample(s)
     extra = None if limit_at is None else limit_at(s)
     limit = speed_limits(geo["curvature"], planner, extra)

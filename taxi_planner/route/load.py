@@ -31,6 +31,7 @@ class RouteInput:
     times: np.ndarray | None = None  # s, per vertex, for recorded tracks
     speed_limit: np.ndarray | None = None  # m/s per vertex, to the next vertex; nan = none
     smooth: bool = False  # True where the points already sample a smooth path
+    first_pose: int = 0  # input pose index of the first point (after a pushback was cut off)
 
 
 def lonlat_to_local(lon, lat, lon0: float, lat0: float) -> tuple[np.ndarray, np.ndarray]:

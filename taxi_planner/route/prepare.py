@@ -1,24 +1,38 @@
-"""Route input to planning grid: corner smoothing, turn and given speed limits, the grid."""
+"""Route input to planning grid: pushbacks, corner smoothing, turn and given speed limits,
+the grid."""
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from ..params import Planner
-from .geometry import Grid, ProfilePath, SmoothPath, build_grid, clean_polyline
+from .geometry import (
+    Grid,
+    ProfilePath,
+    SmoothPath,
+    build_grid,
+    clean_points,
+    reversals,
+    simplify_polyline,
+    vertex_turns,
+)
 from .load import RouteInput
-from .smoothing import SmoothedRoute, smooth_polyline
+from .smoothing import SIMPLIFY_SHARE, SmoothedRoute, smooth_polyline
 
 SMOOTH_TURN = np.deg2rad(2.0)  # auto: no vertex turning more than this means already smooth
+# m: a reversal at most this far from the start (end) of a route is a pushback out of (into)
+# a stand; a pushback moves an A320 (37.6 m long) one to a few lengths, turn included
+PUSHBACK_MAX = 200.0
 
 
 def max_vertex_turn(route: RouteInput) -> float:
     """The largest heading change at a vertex of the route, in rad."""
-    x, y = clean_polyline(route.x, route.y, route.where)
-    heading = np.arctan2(np.diff(y), np.diff(x))
-    return float(np.max(np.abs(np.angle(np.exp(1j * np.diff(heading)))), initial=0.0))
+    x, y, _ = clean_points(route.x, route.y, route.where)
+    return float(np.max(vertex_turns(x, y), initial=0.0))
 
 
 @dataclass(frozen=True)
@@ -26,6 +40,39 @@ class PreparedRoute:
     grid: Grid
     path: SmoothPath | ProfilePath
     smoothed: SmoothedRoute | None  # None where the points were splined as given
+    # m, route length left out as a pushback before the forward taxi and after it
+    pushback_left_out_m: dict[str, float] = dataclasses.field(
+        default_factory=lambda: {"start": 0.0, "end": 0.0})
+
+
+def split_pushbacks(route: RouteInput, tolerance: float) -> tuple[RouteInput, dict[str, float]]:
+    """The route without the pushbacks at its ends, and their lengths (m).
+
+    A vertex that turns back by more than 150 deg (geometry.REVERSAL_ANGLE) within
+    PUSHBACK_MAX of the start is where a pushback out of a stand ends and the forward taxi
+    begins: the route before it is left out (likewise at the end). Reversals are found on
+    the polyline simplified within `tolerance` (m), so that centimetre jitter of dense samples
+    does not count. A reversal farther from both ends stays an error (smoothing names it).
+    """
+    x, y, pose = clean_points(route.x, route.y, route.where)
+    keep, _ = simplify_polyline(x, y, tolerance)
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
+    back = keep[reversals(x[keep], y[keep])]
+    start = back[s[back] <= PUSHBACK_MAX]
+    end = back[s[-1] - s[back] <= PUSHBACK_MAX]
+    i0 = int(start[-1]) if start.size else 0
+    i1 = int(end[0]) if end.size and end[0] > i0 else x.size - 1
+    left_out = {"start": float(s[i0]), "end": float(s[-1] - s[i1])}
+    if i0 == 0 and i1 == x.size - 1:
+        return route, left_out
+    a, b = int(pose[i0]), int(pose[i1]) + 1
+
+    def cut(values):
+        return None if values is None else np.asarray(values)[a:b]
+
+    return dataclasses.replace(route, x=cut(route.x), y=cut(route.y), times=cut(route.times),
+                               speed_limit=cut(route.speed_limit),
+                               first_pose=route.first_pose + a), left_out
 
 
 def corner_speed_limit(turn: float, planner: Planner) -> float:
@@ -40,8 +87,8 @@ def _vertex_limits(route: RouteInput, sx: np.ndarray, sy: np.ndarray, s: np.ndar
     """Per-vertex limits (applying from a vertex to the next) as a function of path s."""
     if route.speed_limit is None or not np.isfinite(route.speed_limit).any():
         return None
-    d2 = (sx[None, :] - route.x[:, None]) ** 2 + (sy[None, :] - route.y[:, None]) ** 2
-    s_vertex = np.maximum.accumulate(s[np.argmin(d2, axis=1)])
+    _, nearest = cKDTree(np.column_stack([sx, sy])).query(np.column_stack([route.x, route.y]))
+    s_vertex = np.maximum.accumulate(s[nearest])
     limits = np.where(np.isfinite(route.speed_limit), route.speed_limit, np.inf)
 
     def at(q):
@@ -52,17 +99,19 @@ def _vertex_limits(route: RouteInput, sx: np.ndarray, sy: np.ndarray, s: np.ndar
 
 
 def prepare_route(route: RouteInput, planner: Planner) -> PreparedRoute:
-    """Smooth the route (unless it is already smooth) and build its grid and limits."""
+    """Leave out pushbacks at the ends, smooth the route (unless it is already smooth) and
+    build its grid and limits."""
+    route, pushback = split_pushbacks(route, SIMPLIFY_SHARE * planner.max_deviation)
     if route.smooth or planner.smoothing == "spline" or (
             planner.smoothing == "auto" and max_vertex_turn(route) < SMOOTH_TURN):
         path = SmoothPath(route.x, route.y, route.where)
         s_samples = path.table()
         vertex = _vertex_limits(route, s_samples["x"], s_samples["y"], s_samples["s"])
-        return PreparedRoute(build_grid(path, planner, vertex), path, None)
+        return PreparedRoute(build_grid(path, planner, vertex), path, None, pushback)
     smoothed = smooth_polyline(route.x, route.y, planner.min_turn_radius,
-                               planner.max_deviation, route.where)
+                               planner.max_deviation, route.where, route.first_pose)
     path = ProfilePath(smoothed.s, smoothed.x, smoothed.y, smoothed.heading,
-                       smoothed.curvature, route.where)
+                       smoothed.curvature, route.where, smoothed.breaks)
     vertex = _vertex_limits(route, smoothed.x, smoothed.y, smoothed.s)
     spans = [(a, b, corner_speed_limit(t, planner)) for a, b, t in smoothed.spans]
 
@@ -72,4 +121,4 @@ def prepare_route(route: RouteInput, planner: Planner) -> PreparedRoute:
             out[(q >= a) & (q <= b)] = np.minimum(out[(q >= a) & (q <= b)], v)
         return out if vertex is None else np.minimum(out, vertex(q))
 
-    return PreparedRoute(build_grid(path, planner, limit_at), path, smoothed)
+    return PreparedRoute(build_grid(path, planner, limit_at), path, smoothed, pushback)

@@ -1,14 +1,23 @@
 """Corner smoothing: a polyline with sharp corners to a curvature-continuous path.
 
-Each corner gets a symmetric clothoid-arc-clothoid fillet whose clothoids take
-CLOTHOID_SHARE of the turn, so a fillet's shape scales with its radius R. R is the largest
-that (a) fits the neighbouring segments, each segment shared by the fillets at its ends in
-proportion to their needs, and (b) keeps the fillet within `max_deviation` of the original
-polyline, measured exactly (the largest distance from the fillet to the polyline). A corner
-squeezed below `min_radius` by short segments (a curve drawn as a chain of short chords) is
-merged with its neighbour across the limiting segment, into one corner at the intersection
-of the outer tangents. A corner that needs more than `max_deviation` at `min_radius` is an
-error naming it.
+1. Simplify (Douglas-Peucker, SIMPLIFY_SHARE of `max_deviation`): near-collinear runs, such as
+   dense samples along straight lines (a Nav2 path every 5 cm) or junction nodes that bend by
+   centimetres, collapse to their corner vertices, so the same geometry gives the same corners
+   however it is sampled. What a corner's neighbourhood lost in the simplification (the
+   largest distance of a dropped point) is taken off that corner's deviation budget.
+2. Each corner gets a symmetric clothoid-arc-clothoid fillet whose clothoids take
+   CLOTHOID_SHARE of the turn, so a fillet's shape scales with its radius R. R is the largest
+   that (a) fits the neighbouring segments, each segment shared by the fillets at its ends in
+   proportion to their needs, and (b) keeps the fillet within its budget of the simplified
+   polyline, measured exactly (the largest distance from the fillet to the polyline).
+3. A corner squeezed by short segments (a curve drawn as a chain of short chords, or a
+   cluster of junction nodes a few metres apart) is merged with its neighbour across the
+   limiting segment, into one corner at the intersection of the outer tangents, where that
+   gives a larger radius.
+4. The assembled path's distance to the original polyline (every input point, not the
+   simplified one) is measured at every output sample; a corner whose stretch leaves the
+   bound is shrunk until it fits. Only a corner that does not fit even at `min_radius` is an
+   error, naming it (pose index and s).
 """
 
 from __future__ import annotations
@@ -16,9 +25,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from ..errors import InputError
-from .geometry import clean_polyline
+from .geometry import check_reversals, clean_points, segment_distance, simplify_polyline
 
 CLOTHOID_SHARE = 0.5  # share of each corner's turn taken by its two clothoids
 SAMPLE_STEP = 0.5  # m, spacing of the output samples
@@ -28,6 +38,11 @@ MAX_RADIUS = 1e5  # m, cap for nearly straight vertices
 MAX_MERGED_TURN = np.deg2rad(170.0)
 MIN_STRAIGHT = 1e-6  # m: shorter straights between fillets are left out
 DEVIATION_MARGIN = 0.995  # aim a little inside the bound: the output is resampled
+SIMPLIFY_SHARE = 0.1  # simplification tolerance, as a share of max_deviation
+MAX_SHRINK = 40  # rounds of shrinking corners whose measured deviation is over the bound
+SHRINK_MAX_FACTOR = 0.98  # each round shrinks an offending corner's radius at least this much
+SHORT_SEGMENT = 2.0  # m: distance_to_polyline indexes segments up to this long in a k-d tree
+BRUTE_FORCE_PAIRS = 4_000_000  # point-segment pairs computed at once
 
 
 @dataclass
@@ -37,7 +52,7 @@ class Corner:
     point: np.ndarray  # m
     d_in: np.ndarray  # unit direction into the corner
     d_out: np.ndarray  # unit direction out of it
-    first: int  # first and last original vertex it covers
+    first: int  # first and last vertex (of the simplified polyline) it covers
     last: int
     dev_radius: float | None = None  # cached: the largest R within the deviation bound
     _unit: UnitFillet | None = None
@@ -101,33 +116,68 @@ class UnitFillet:
 
 @dataclass(frozen=True)
 class SmoothedRoute:
-    s: np.ndarray  # m, arc length of the samples (uniform, about SAMPLE_STEP)
+    s: np.ndarray  # m, arc length of the samples (about SAMPLE_STEP apart, and at the breaks)
     x: np.ndarray  # m
     y: np.ndarray
     heading: np.ndarray  # rad, exact
     curvature: np.ndarray  # 1/m, exact (piecewise linear in s)
-    corners: list[tuple[int, int, float, float]]  # (first vertex, last vertex, turn deg, R m)
+    # (first, last input pose index, turn deg, R m) per corner
+    corners: list[tuple[int, int, float, float]]
     spans: list[tuple[float, float, float]]  # (s start, s end in m, turn in rad) per fillet
     max_deviation: float  # m, largest distance from the path to the original polyline
     deviation_at: tuple[float, float]  # (x, y) of the path point where it occurs
+    breaks: np.ndarray  # m, s of every curvature kink (fillet, clothoid, arc ends), ends too
+    distance: np.ndarray  # m, per sample: distance to the original polyline
 
 
 def distance_to_polyline(px, py, vx, vy) -> np.ndarray:
-    """Distance (m) from each point to the nearest point of the polyline, vectorised."""
-    ax, ay = vx[:-1][None, :], vy[:-1][None, :]
-    dx, dy = np.diff(vx)[None, :], np.diff(vy)[None, :]
-    qx, qy = np.asarray(px)[:, None], np.asarray(py)[:, None]
-    t = np.clip(((qx - ax) * dx + (qy - ay) * dy) / (dx * dx + dy * dy), 0.0, 1.0)
-    return np.sqrt(np.min((ax + t * dx - qx) ** 2 + (ay + t * dy - qy) ** 2, axis=1))
+    """Exact distance (m) from each point to the nearest point of the polyline (vx, vy).
 
-
-def _deviation_radius(corner: Corner, unit: UnitFillet, vx, vy, max_deviation: float) -> float:
-    """The largest R whose fillet stays within max_deviation of the polyline (bisection).
-
-    A merged corner's fillet may start beyond its first original vertex, on the extension of
-    the incoming line (and end before its last): those straight stretches count too.
+    Long segments are checked by brute force (in chunks); short ones (dense samples) through
+    a k-d tree of their midpoints, within the radius that can hold the nearest one.
     """
-    sl = slice(max(corner.first - 1, 0), corner.last + 2)
+    px, py = np.asarray(px, dtype=float).ravel(), np.asarray(py, dtype=float).ravel()
+    vx, vy = np.asarray(vx, dtype=float), np.asarray(vy, dtype=float)
+    if vx.size == 1:
+        return np.hypot(px - vx[0], py - vy[0])
+    ax, ay, bx, by = vx[:-1], vy[:-1], vx[1:], vy[1:]
+    length = np.hypot(bx - ax, by - ay)
+    best = np.full(px.size, np.inf)
+    long = length > SHORT_SEGMENT
+    if long.any():
+        la, lb, lc, ld = ax[long], ay[long], bx[long], by[long]
+        chunk = max(BRUTE_FORCE_PAIRS // la.size, 1)
+        for i in range(0, px.size, chunk):
+            q = slice(i, i + chunk)
+            best[q] = segment_distance(px[q, None], py[q, None], la, lb, lc, ld).min(axis=1)
+    short = np.flatnonzero(~long)
+    if short.size:
+        mid = np.column_stack([ax[short] + bx[short], ay[short] + by[short]]) / 2
+        tree = cKDTree(mid)
+        pts = np.column_stack([px, py])
+        _, j = tree.query(pts)
+        half = SHORT_SEGMENT / 2
+        # the nearest short segment has its midpoint within (upper bound) + half a length
+        upper = np.minimum(best, segment_distance(px, py, ax[short][j], ay[short][j],
+                                                  bx[short][j], by[short][j]))
+        found = tree.query_ball_point(pts, upper + half + 1e-9)
+        counts = np.fromiter((len(f) for f in found), dtype=int, count=px.size)
+        owner = np.repeat(np.arange(px.size), counts)
+        seg = short[np.concatenate([np.asarray(f, dtype=int) for f in found])]
+        d = segment_distance(px[owner], py[owner], ax[seg], ay[seg], bx[seg], by[seg])
+        np.minimum.at(upper, owner, d)
+        best = upper
+    return best
+
+
+def _deviation_radius(corner: Corner, unit: UnitFillet, vx, vy, budget: float) -> float:
+    """The largest R whose fillet stays within `budget` (m) of the polyline near the corner
+    (its vertices and two more on either side), by bisection.
+
+    A merged corner's fillet may start beyond its first vertex, on the extension of the
+    incoming line (and end before its last): those straight stretches count too.
+    """
+    sl = slice(max(corner.first - 2, 0), corner.last + 3)
     px, py = vx[sl], vy[sl]
     first = np.array([vx[corner.first], vy[corner.first]])
     last = np.array([vx[corner.last], vy[corner.last]])
@@ -140,14 +190,17 @@ def _deviation_radius(corner: Corner, unit: UnitFillet, vx, vy, max_deviation: f
         if extra:
             ext = np.concatenate(extra)
             x, y = np.concatenate([x, ext[:, 0]]), np.concatenate([y, ext[:, 1]])
-        return distance_to_polyline(x, y, px, py).max()
+        return segment_distance(x[:, None], y[:, None], px[:-1], py[:-1], px[1:],
+                                py[1:]).min(axis=1).max()
 
-    if dev(MAX_RADIUS) <= max_deviation:
+    if budget <= 0:
+        return 0.0
+    if dev(MAX_RADIUS) <= budget:
         return MAX_RADIUS
     lo, hi = 0.0, MAX_RADIUS
     for _ in range(60):
         mid = np.sqrt(max(lo, 1e-3) * hi)
-        lo, hi = (mid, hi) if dev(mid) <= max_deviation else (lo, mid)
+        lo, hi = (mid, hi) if dev(mid) <= budget else (lo, mid)
         if hi - lo < 1e-3 * hi:
             break
     return lo
@@ -165,7 +218,14 @@ def _merge(a: Corner, b: Corner) -> Corner | None:
     return merged
 
 
-def _radii(corners, ends, max_deviation, vx, vy):
+def _budget(corner: Corner, max_deviation: float, lost: np.ndarray) -> float:
+    """The corner's deviation budget (m) from the simplified polyline: the bound, less what
+    the simplification lost on the segments its fillet is measured against."""
+    near = lost[max(corner.first - 2, 0):corner.last + 2]
+    return DEVIATION_MARGIN * max_deviation - float(near.max(initial=0.0))
+
+
+def _radii(corners, ends, max_deviation, vx, vy, lost):
     """Per corner: (allowed R, R the segments allow, R the deviation allows, limiting side)."""
     # signed: consecutive corners lie on one line, the later one ahead (else the merge failed)
     lines = [corners[0].d_in] + [c.d_out for c in corners]
@@ -175,17 +235,70 @@ def _radii(corners, ends, max_deviation, vx, vy):
     share[0] = share[-1] = np.inf  # end fillets may reach past the route's ends (_assemble)
     for c in corners:
         if c.dev_radius is None:
-            c.dev_radius = _deviation_radius(c, c.unit, vx, vy, DEVIATION_MARGIN * max_deviation)
+            c.dev_radius = _deviation_radius(c, c.unit, vx, vy,
+                                             _budget(c, max_deviation, lost))
     fit = np.minimum(share[:-1], share[1:])
     dev = np.array([c.dev_radius for c in corners])
     return np.minimum(np.minimum(fit, dev), MAX_RADIUS), fit, dev, share[:-1] <= share[1:]
 
 
 def smooth_polyline(x, y, min_radius: float, max_deviation: float,
-                    where: str = "route") -> SmoothedRoute:
-    """Fillet every corner of the polyline; see the module docstring."""
-    x, y = clean_polyline(x, y, where)
-    pts = np.column_stack([x, y])
+                    where: str = "route", first_pose: int = 0) -> SmoothedRoute:
+    """Fillet every corner of the polyline (m); see the module docstring.
+
+    first_pose: the input pose index of the first point, for messages (after a cut).
+    """
+    x, y, pose = clean_points(x, y, where)
+    keep, lost = simplify_polyline(x, y, SIMPLIFY_SHARE * max_deviation)
+    vx, vy = x[keep], y[keep]
+    check_reversals(vx, vy, pose[keep], where, first_pose)
+    s_vertex = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])[keep]
+
+    def name(c: Corner) -> str:
+        poses = (f"pose {first_pose + pose[keep[c.first]]}" if c.first == c.last else
+                 f"poses {first_pose + pose[keep[c.first]]}-{first_pose + pose[keep[c.last]]}")
+        return (f"{where}: corner at {poses} turns {np.rad2deg(abs(c.turn)):.0f} deg "
+                f"at s = {s_vertex[c.first]:,.1f} m")
+
+    pts = np.column_stack([vx, vy])
+    corners = _corners(pts, max_deviation, vx, vy, lost)
+    ends = [pts[0]] + [c.point for c in corners] + [pts[-1]]
+    radii = _radii(corners, ends, max_deviation, vx, vy, lost)[0] if corners else np.array([])
+    for c, r in zip(corners, radii):
+        if r < min_radius:
+            raise InputError(
+                f"{name(c)} with room for R = {r:.1f} m within {max_deviation:g} m of the route "
+                f"(planner.max_deviation), below planner.min_turn_radius = {min_radius:g} m")
+    # measure the path against every input point; shrink the corners where it is over
+    for _ in range(MAX_SHRINK):
+        route = _assemble(pts, corners, radii, x, y, first_pose + pose[keep])
+        over = np.flatnonzero(route.distance > max_deviation)
+        if not over.size or not corners:
+            break
+        starts = np.array([a for a, _, _ in route.spans])
+        stops = np.array([b for _, b, _ in route.spans])
+        q = route.s[over][:, None]
+        owner = np.argmin(np.maximum(np.maximum(starts - q, q - stops), 0.0), axis=1)
+        for k in np.unique(owner):
+            worst = float(route.distance[over][owner == k].max())
+            if radii[k] <= min_radius * (1 + 1e-9):
+                raise InputError(
+                    f"{name(corners[k])}: even R = planner.min_turn_radius = {min_radius:g} m "
+                    f"leaves the route by {worst:.1f} m > {max_deviation:g} m "
+                    f"(planner.max_deviation)")
+            factor = min(DEVIATION_MARGIN * max_deviation / worst, SHRINK_MAX_FACTOR)
+            radii[k] = max(radii[k] * factor, min_radius)
+    else:
+        raise InputError(f"{where}: the smoothed path leaves the route by "
+                         f"{route.max_deviation:.1f} m > {max_deviation:g} m "
+                         f"(planner.max_deviation) near x = {route.deviation_at[0]:.0f} m, "
+                         f"y = {route.deviation_at[1]:.0f} m")
+    return route
+
+
+def _corners(pts, max_deviation, vx, vy, lost) -> list[Corner]:
+    """The corners of the simplified polyline, merged across short segments where that
+    gives a larger radius (chord chains, clusters of junction nodes)."""
     seg = np.diff(pts, axis=0)
     dirs = seg / np.linalg.norm(seg, axis=1)[:, None]
     cross = dirs[:-1, 0] * dirs[1:, 1] - dirs[:-1, 1] * dirs[1:, 0]
@@ -194,7 +307,7 @@ def smooth_polyline(x, y, min_radius: float, max_deviation: float,
     blocked: set[tuple[int, int]] = set()
     while corners:
         ends = [pts[0]] + [c.point for c in corners] + [pts[-1]]
-        radii, fit, dev, left = _radii(corners, ends, max_deviation, x, y)
+        radii, fit, dev, left = _radii(corners, ends, max_deviation, vx, vy, lost)
         # segment-limited corners, smallest first: merge across the limiting gap if it helps
         order = [k for k in np.argsort(radii) if fit[k] < dev[k] * (1 - 1e-6)]
         for k in order:
@@ -208,33 +321,21 @@ def smooth_polyline(x, y, min_radius: float, max_deviation: float,
             if merged is not None:
                 trial = corners[:a] + [merged] + corners[b + 1:]
                 t_ends = [pts[0]] + [c.point for c in trial] + [pts[-1]]
-                t_radii = _radii(trial, t_ends, max_deviation, x, y)[0]
+                t_radii = _radii(trial, t_ends, max_deviation, vx, vy, lost)[0]
                 if t_radii.min() > 0 and t_radii[a] > max(radii[a], radii[b]):
                     corners = trial
                     break
             blocked.add(key)
         else:
             break
-    radii = _radii(corners, [pts[0]] + [c.point for c in corners] + [pts[-1]],
-                   max_deviation, x, y)[0] if corners else np.array([])
-    for c, r in zip(corners, radii):
-        if r < min_radius:
-            raise InputError(
-                f"{where}: corner at pose {c.first} turns {np.rad2deg(abs(c.turn)):.0f} deg "
-                f"with room for R = {r:.1f} m within {max_deviation:g} m of the route "
-                f"(planner.max_deviation), below planner.min_turn_radius = {min_radius:g} m")
-    route = _assemble(pts, corners, radii, x, y)
-    if route.max_deviation > max_deviation * (1 + 1e-3) + 1e-3:
-        raise InputError(f"{where}: the smoothed path leaves the route by "
-                         f"{route.max_deviation:.1f} m > {max_deviation:g} m "
-                         f"(planner.max_deviation) near x = {route.deviation_at[0]:.0f} m, "
-                         f"y = {route.deviation_at[1]:.0f} m")
-    return route
+    return corners
 
 
-def _assemble(pts, corners, radii, vx, vy) -> SmoothedRoute:
-    """Straights and fillets in order, resampled uniformly in arc length."""
-    pieces, spans = [], []
+def _assemble(pts, corners, radii, vx, vy, poses) -> SmoothedRoute:
+    """Straights and fillets in order, resampled about every SAMPLE_STEP in arc length and at
+    every curvature break; (vx, vy) is the original polyline the deviation is measured to,
+    poses the input pose index of each vertex of pts."""
+    pieces, spans, clothoids = [], [], []
     current, s_at = pts[0], 0.0
 
     def straight(a, b, direction):  # heading from the line's direction, never from b - a
@@ -252,6 +353,7 @@ def _assemble(pts, corners, radii, vx, vy) -> SmoothedRoute:
             s_at += float(np.linalg.norm(start - current))
         length = float(r * abs(c.turn) * (1 + CLOTHOID_SHARE))
         spans.append((s_at, s_at + length, c.turn))
+        clothoids.append(float(r * abs(c.turn) * CLOTHOID_SHARE))
         s_at += length
         pieces.append((fx, fy, fk, fh))
         current = np.array([fx[-1], fy[-1]])
@@ -272,10 +374,16 @@ def _assemble(pts, corners, radii, vx, vy) -> SmoothedRoute:
     keep = np.concatenate([[True], step > 1e-9])
     x, y, k, h = x[keep], y[keep], k[keep], np.unwrap(h[keep])
     s = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
-    u = np.linspace(0.0, s[-1], max(int(np.ceil(s[-1] / SAMPLE_STEP)), 1) + 1)
+    total = s[-1]
+    kinks = [[a, a + lc, b - lc, b] for (a, b, _), lc in zip(spans, clothoids)]
+    breaks = np.unique(np.clip(np.concatenate([[0.0, total]] + kinks), 0.0, total))
+    uniform = np.linspace(0.0, total, max(int(np.ceil(total / SAMPLE_STEP)), 1) + 1)
+    u = np.union1d(uniform, breaks)
+    u = u[np.concatenate([[True], np.diff(u) > 1e-9])]
     x, y, k, h = (np.interp(u, s, a) for a in (x, y, k, h))
     dist = distance_to_polyline(x, y, vx, vy)
     i = int(np.argmax(dist))
-    info = [(c.first, c.last, float(np.rad2deg(c.turn)), float(r))
+    info = [(int(poses[c.first]), int(poses[c.last]), float(np.rad2deg(c.turn)), float(r))
             for c, r in zip(corners, radii)]
-    return SmoothedRoute(u, x, y, h, k, info, spans, float(dist[i]), (float(x[i]), float(y[i])))
+    return SmoothedRoute(u, x, y, h, k, info, spans, float(dist[i]), (float(x[i]), float(y[i])),
+                         breaks, dist)
