@@ -15,7 +15,8 @@ from ..params import Planner
 
 REVERSAL_ANGLE = np.deg2rad(150.0)  # a vertex turning more than this is a hairpin
 TABLE_STEP = 0.25  # m, arc-length table resolution
-MIN_CLOTHOID_INTERVALS = 4  # grid intervals at least in every piece where curvature changes
+MIN_CLOTHOID_INTERVALS = 3  # grid intervals at least in every piece where curvature changes
+MIN_BREAK_GAP = 0.5  # m: a break closer than this to the previous one is not a node of its own
 
 
 @dataclass(frozen=True)
@@ -107,21 +108,16 @@ def segment_distance(px, py, ax, ay, bx, by) -> np.ndarray:
     return np.hypot(ax + t * dx - px, ay + t * dy - py)
 
 
-def simplify_polyline(x, y, tol: float) -> tuple[np.ndarray, np.ndarray]:
-    """Douglas-Peucker: the vertices to keep so that every dropped one lies within tol (m) of
-    the simplified polyline.
+def simplify_polyline(x, y, tol: float) -> np.ndarray:
+    """Douglas-Peucker: the indices of the vertices to keep (ends included) so that every
+    dropped one lies within tol (m) of the simplified polyline.
 
-    Returns the kept indices (ends included) and, per simplified segment, the largest
-    distance (m) of the points it replaces from it. Every point of a simplified segment is
-    then also within that distance of the original polyline (the original crosses the normal
-    through it), so distances to the simplified polyline bound those to the original. Dense
-    samples of a polyline simplify to its own vertices: the farthest sample from a chord is
-    always a vertex.
+    Dense samples of a polyline simplify to its own vertices: the farthest sample from a
+    chord is always a vertex.
     """
     n = x.size
     keep = np.zeros(n, dtype=bool)
     keep[[0, n - 1]] = True
-    error = np.zeros(n)  # at each kept vertex: that of the simplified segment starting there
     stack = [(0, n - 1)]
     while stack:
         i, j = stack.pop()
@@ -132,10 +128,7 @@ def simplify_polyline(x, y, tol: float) -> tuple[np.ndarray, np.ndarray]:
         if d[k] > tol:
             keep[i + 1 + k] = True
             stack += [(i, i + 1 + k), (i + 1 + k, j)]
-        else:
-            error[i] = d[k]
-    idx = np.flatnonzero(keep)
-    return idx, error[idx[:-1]]
+    return np.flatnonzero(keep)
 
 
 class SmoothPath:
@@ -230,14 +223,21 @@ def grid_nodes(s_table: np.ndarray, curved: np.ndarray, ds_straight: float,
 def piece_nodes(breaks: np.ndarray, kappa: np.ndarray, planner: Planner) -> np.ndarray:
     """Grid nodes on a path whose curvature is linear between breaks (m; kappa there, 1/m).
 
-    Every break is a node, so no grid step spans a change of curvature. A piece is split
-    evenly at ds_curve if it curves more than 1/curve_radius at either end, else at
-    ds_straight; a clothoid (curvature changing) gets at least MIN_CLOTHOID_INTERVALS.
+    Every break is a node, so no grid step spans a change of curvature, and the nodes'
+    curvature, linear between them, is the path's exactly. A piece is split evenly at
+    ds_curve if it curves more than 1/curve_radius at either end, else at ds_straight; such a
+    curved clothoid (curvature changing) gets at least MIN_CLOTHOID_INTERVALS.
     """
+    keep = np.ones(breaks.size, dtype=bool)
+    last = breaks[0]
+    for i in range(1, breaks.size - 1):
+        keep[i] = breaks[i] - last >= MIN_BREAK_GAP and breaks[-1] - breaks[i] >= MIN_BREAK_GAP
+        last = breaks[i] if keep[i] else last
+    breaks, kappa = breaks[keep], kappa[keep]
     a, b = breaks[:-1], breaks[1:]
     curved = np.maximum(np.abs(kappa[:-1]), np.abs(kappa[1:])) > 1.0 / planner.curve_radius
     step = np.where(curved, planner.ds_curve, planner.ds_straight)
-    clothoid = np.abs(kappa[1:] - kappa[:-1]) > 1e-12
+    clothoid = curved & (np.abs(kappa[1:] - kappa[:-1]) > 1e-12)
     n = np.maximum(np.ceil((b - a) / step - 1e-9).astype(int),
                    np.where(clothoid, MIN_CLOTHOID_INTERVALS, 1))
     pieces = [np.linspace(lo, hi, k + 1)[:-1] for lo, hi, k in zip(a, b, n)]

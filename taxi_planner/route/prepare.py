@@ -23,16 +23,20 @@ from .geometry import (
 from .load import RouteInput
 from .smoothing import SIMPLIFY_SHARE, SmoothedRoute, smooth_polyline
 
-SMOOTH_TURN = np.deg2rad(2.0)  # auto: no vertex turning more than this means already smooth
+# auto: points that turn by less than SMOOTH_TURN at every vertex, SMOOTH_SEGMENT or less
+# apart, already sample a smooth path (a few sparse vertices with small turns would not)
+SMOOTH_TURN = np.deg2rad(2.0)
+SMOOTH_SEGMENT = 25.0  # m
 # m: a reversal at most this far from the start (end) of a route is a pushback out of (into)
 # a stand; a pushback moves an A320 (37.6 m long) one to a few lengths, turn included
 PUSHBACK_MAX = 200.0
 
 
-def max_vertex_turn(route: RouteInput) -> float:
-    """The largest heading change at a vertex of the route, in rad."""
+def already_smooth(route: RouteInput) -> bool:
+    """True where the points sample a smooth path (see SMOOTH_TURN, SMOOTH_SEGMENT)."""
     x, y, _ = clean_points(route.x, route.y, route.where)
-    return float(np.max(vertex_turns(x, y), initial=0.0))
+    return bool(np.max(vertex_turns(x, y), initial=0.0) < SMOOTH_TURN
+                and np.hypot(np.diff(x), np.diff(y)).max() <= SMOOTH_SEGMENT)
 
 
 @dataclass(frozen=True)
@@ -55,7 +59,7 @@ def split_pushbacks(route: RouteInput, tolerance: float) -> tuple[RouteInput, di
     does not count. A reversal farther from both ends stays an error (smoothing names it).
     """
     x, y, pose = clean_points(route.x, route.y, route.where)
-    keep, _ = simplify_polyline(x, y, tolerance)
+    keep = simplify_polyline(x, y, tolerance)
     s = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
     back = keep[reversals(x[keep], y[keep])]
     start = back[s[back] <= PUSHBACK_MAX]
@@ -103,7 +107,7 @@ def prepare_route(route: RouteInput, planner: Planner) -> PreparedRoute:
     build its grid and limits."""
     route, pushback = split_pushbacks(route, SIMPLIFY_SHARE * planner.max_deviation)
     if route.smooth or planner.smoothing == "spline" or (
-            planner.smoothing == "auto" and max_vertex_turn(route) < SMOOTH_TURN):
+            planner.smoothing == "auto" and already_smooth(route)):
         path = SmoothPath(route.x, route.y, route.where)
         s_samples = path.table()
         vertex = _vertex_limits(route, s_samples["x"], s_samples["y"], s_samples["s"])

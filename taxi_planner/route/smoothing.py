@@ -3,13 +3,14 @@
 1. Simplify (Douglas-Peucker, SIMPLIFY_SHARE of `max_deviation`): near-collinear runs, such as
    dense samples along straight lines (a Nav2 path every 5 cm) or junction nodes that bend by
    centimetres, collapse to their corner vertices, so the same geometry gives the same corners
-   however it is sampled. What a corner's neighbourhood lost in the simplification (the
-   largest distance of a dropped point) is taken off that corner's deviation budget.
+   however it is sampled. Where a corner does not fit (step 4), coarser tolerances are
+   tried (SIMPLIFY_RETRY): a small jog between two close opposite corners is then left out.
 2. Each corner gets a symmetric clothoid-arc-clothoid fillet whose clothoids take
    CLOTHOID_SHARE of the turn, so a fillet's shape scales with its radius R. R is the largest
    that (a) fits the neighbouring segments, each segment shared by the fillets at its ends in
-   proportion to their needs, and (b) keeps the fillet within its budget of the simplified
-   polyline, measured exactly (the largest distance from the fillet to the polyline).
+   proportion to their needs, and (b) keeps the fillet within DEVIATION_MARGIN of
+   `max_deviation` of the input points near the corner, measured exactly (the largest
+   distance from the fillet to that stretch of the input polyline).
 3. A corner squeezed by short segments (a curve drawn as a chain of short chords, or a
    cluster of junction nodes a few metres apart) is merged with its neighbour across the
    limiting segment, into one corner at the intersection of the outer tangents, where that
@@ -39,6 +40,7 @@ MAX_MERGED_TURN = np.deg2rad(170.0)
 MIN_STRAIGHT = 1e-6  # m: shorter straights between fillets are left out
 DEVIATION_MARGIN = 0.995  # aim a little inside the bound: the output is resampled
 SIMPLIFY_SHARE = 0.1  # simplification tolerance, as a share of max_deviation
+SIMPLIFY_RETRY = (0.2, 0.4)  # coarser ones, tried where a corner does not fit
 MAX_SHRINK = 40  # rounds of shrinking corners whose measured deviation is over the bound
 SHRINK_MAX_FACTOR = 0.98  # each round shrinks an offending corner's radius at least this much
 SHORT_SEGMENT = 2.0  # m: distance_to_polyline indexes segments up to this long in a k-d tree
@@ -130,55 +132,66 @@ class SmoothedRoute:
     distance: np.ndarray  # m, per sample: distance to the original polyline
 
 
-def distance_to_polyline(px, py, vx, vy) -> np.ndarray:
-    """Exact distance (m) from each point to the nearest point of the polyline (vx, vy).
+class PolylineDistance:
+    """Exact distance (m) from points to the nearest point of a polyline (vx, vy), as a
+    callable built once per polyline.
 
     Long segments are checked by brute force (in chunks); short ones (dense samples) through
     a k-d tree of their midpoints, within the radius that can hold the nearest one.
     """
-    px, py = np.asarray(px, dtype=float).ravel(), np.asarray(py, dtype=float).ravel()
-    vx, vy = np.asarray(vx, dtype=float), np.asarray(vy, dtype=float)
-    if vx.size == 1:
-        return np.hypot(px - vx[0], py - vy[0])
-    ax, ay, bx, by = vx[:-1], vy[:-1], vx[1:], vy[1:]
-    length = np.hypot(bx - ax, by - ay)
-    best = np.full(px.size, np.inf)
-    long = length > SHORT_SEGMENT
-    if long.any():
-        la, lb, lc, ld = ax[long], ay[long], bx[long], by[long]
-        chunk = max(BRUTE_FORCE_PAIRS // la.size, 1)
-        for i in range(0, px.size, chunk):
-            q = slice(i, i + chunk)
-            best[q] = segment_distance(px[q, None], py[q, None], la, lb, lc, ld).min(axis=1)
-    short = np.flatnonzero(~long)
-    if short.size:
-        mid = np.column_stack([ax[short] + bx[short], ay[short] + by[short]]) / 2
-        tree = cKDTree(mid)
+
+    def __init__(self, vx, vy):
+        vx, vy = np.asarray(vx, dtype=float), np.asarray(vy, dtype=float)
+        if vx.size == 1:
+            vx, vy = np.repeat(vx, 2), np.repeat(vy, 2)
+        ax, ay, bx, by = vx[:-1], vy[:-1], vx[1:], vy[1:]
+        long = np.hypot(bx - ax, by - ay) > SHORT_SEGMENT
+        self.long = ax[long], ay[long], bx[long], by[long]
+        self.short = ax[~long], ay[~long], bx[~long], by[~long]
+        self.tree = None
+        if (~long).any():
+            ax, ay, bx, by = self.short
+            self.tree = cKDTree(np.column_stack([ax + bx, ay + by]) / 2)
+
+    def __call__(self, px, py) -> np.ndarray:
+        px, py = np.asarray(px, dtype=float).ravel(), np.asarray(py, dtype=float).ravel()
+        best = np.full(px.size, np.inf)
+        la, lb, lc, ld = self.long
+        if la.size:
+            chunk = max(BRUTE_FORCE_PAIRS // la.size, 1)
+            for i in range(0, px.size, chunk):
+                q = slice(i, i + chunk)
+                best[q] = segment_distance(px[q, None], py[q, None], la, lb, lc, ld).min(axis=1)
+        if self.tree is None:
+            return best
+        ax, ay, bx, by = self.short
         pts = np.column_stack([px, py])
-        _, j = tree.query(pts)
-        half = SHORT_SEGMENT / 2
+        _, j = self.tree.query(pts)
         # the nearest short segment has its midpoint within (upper bound) + half a length
-        upper = np.minimum(best, segment_distance(px, py, ax[short][j], ay[short][j],
-                                                  bx[short][j], by[short][j]))
-        found = tree.query_ball_point(pts, upper + half + 1e-9)
+        upper = np.minimum(best, segment_distance(px, py, ax[j], ay[j], bx[j], by[j]))
+        found = self.tree.query_ball_point(pts, upper + SHORT_SEGMENT / 2 + 1e-9)
         counts = np.fromiter((len(f) for f in found), dtype=int, count=px.size)
         owner = np.repeat(np.arange(px.size), counts)
-        seg = short[np.concatenate([np.asarray(f, dtype=int) for f in found])]
+        seg = np.concatenate([np.asarray(f, dtype=int) for f in found])
         d = segment_distance(px[owner], py[owner], ax[seg], ay[seg], bx[seg], by[seg])
         np.minimum.at(upper, owner, d)
-        best = upper
-    return best
+        return upper
 
 
-def _deviation_radius(corner: Corner, unit: UnitFillet, vx, vy, budget: float) -> float:
-    """The largest R whose fillet stays within `budget` (m) of the polyline near the corner
-    (its vertices and two more on either side), by bisection.
+def distance_to_polyline(px, py, vx, vy) -> np.ndarray:
+    """Exact distance (m) from each point to the nearest point of the polyline."""
+    return PolylineDistance(vx, vy)(px, py)
+
+
+def _deviation_radius(corner: Corner, unit: UnitFillet, vx, vy, budget: float,
+                      distance: PolylineDistance) -> float:
+    """The largest R whose fillet stays within `budget` (m) of the original polyline near
+    the corner (`distance`, to its stretch from two vertices before the corner to two after),
+    by bisection.
 
     A merged corner's fillet may start beyond its first vertex, on the extension of the
     incoming line (and end before its last): those straight stretches count too.
     """
-    sl = slice(max(corner.first - 2, 0), corner.last + 3)
-    px, py = vx[sl], vy[sl]
     first = np.array([vx[corner.first], vy[corner.first]])
     last = np.array([vx[corner.last], vy[corner.last]])
 
@@ -190,11 +203,8 @@ def _deviation_radius(corner: Corner, unit: UnitFillet, vx, vy, budget: float) -
         if extra:
             ext = np.concatenate(extra)
             x, y = np.concatenate([x, ext[:, 0]]), np.concatenate([y, ext[:, 1]])
-        return segment_distance(x[:, None], y[:, None], px[:-1], py[:-1], px[1:],
-                                py[1:]).min(axis=1).max()
+        return distance(x, y).max()
 
-    if budget <= 0:
-        return 0.0
     if dev(MAX_RADIUS) <= budget:
         return MAX_RADIUS
     lo, hi = 0.0, MAX_RADIUS
@@ -218,14 +228,7 @@ def _merge(a: Corner, b: Corner) -> Corner | None:
     return merged
 
 
-def _budget(corner: Corner, max_deviation: float, lost: np.ndarray) -> float:
-    """The corner's deviation budget (m) from the simplified polyline: the bound, less what
-    the simplification lost on the segments its fillet is measured against."""
-    near = lost[max(corner.first - 2, 0):corner.last + 2]
-    return DEVIATION_MARGIN * max_deviation - float(near.max(initial=0.0))
-
-
-def _radii(corners, ends, max_deviation, vx, vy, lost):
+def _radii(corners, ends, max_deviation, vx, vy, window):
     """Per corner: (allowed R, R the segments allow, R the deviation allows, limiting side)."""
     # signed: consecutive corners lie on one line, the later one ahead (else the merge failed)
     lines = [corners[0].d_in] + [c.d_out for c in corners]
@@ -236,7 +239,7 @@ def _radii(corners, ends, max_deviation, vx, vy, lost):
     for c in corners:
         if c.dev_radius is None:
             c.dev_radius = _deviation_radius(c, c.unit, vx, vy,
-                                             _budget(c, max_deviation, lost))
+                                             DEVIATION_MARGIN * max_deviation, window(c))
     fit = np.minimum(share[:-1], share[1:])
     dev = np.array([c.dev_radius for c in corners])
     return np.minimum(np.minimum(fit, dev), MAX_RADIUS), fit, dev, share[:-1] <= share[1:]
@@ -247,11 +250,32 @@ def smooth_polyline(x, y, min_radius: float, max_deviation: float,
     """Fillet every corner of the polyline (m); see the module docstring.
 
     first_pose: the input pose index of the first point, for messages (after a cut).
+    Where a corner does not fit, the simplification is retried with the coarser tolerances
+    of SIMPLIFY_RETRY (a small jog between two close opposite corners is then left out, the
+    deviation it costs counted); if none fits, the error is the first one's.
     """
     x, y, pose = clean_points(x, y, where)
-    keep, lost = simplify_polyline(x, y, SIMPLIFY_SHARE * max_deviation)
+    keep = simplify_polyline(x, y, SIMPLIFY_SHARE * max_deviation)
+    check_reversals(x[keep], y[keep], pose[keep], where, first_pose)
+    first_error = None
+    for share in (SIMPLIFY_SHARE,) + SIMPLIFY_RETRY:
+        try:
+            return _smooth_simplified(x, y, pose, share * max_deviation, min_radius,
+                                      max_deviation, where, first_pose)
+        except InputError as exc:
+            first_error = first_error or exc
+    raise first_error
+
+
+def _smooth_simplified(x, y, pose, tolerance, min_radius, max_deviation, where,
+                       first_pose) -> SmoothedRoute:
+    """smooth_polyline on the polyline simplified within `tolerance` (m)."""
+    keep = simplify_polyline(x, y, tolerance)
     vx, vy = x[keep], y[keep]
-    check_reversals(vx, vy, pose[keep], where, first_pose)
+
+    def window(c: Corner) -> PolylineDistance:  # the input points near a corner
+        lo, hi = keep[max(c.first - 2, 0)], keep[min(c.last + 2, keep.size - 1)]
+        return PolylineDistance(x[lo:hi + 1], y[lo:hi + 1])
     s_vertex = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])[keep]
 
     def name(c: Corner) -> str:
@@ -261,17 +285,18 @@ def smooth_polyline(x, y, min_radius: float, max_deviation: float,
                 f"at s = {s_vertex[c.first]:,.1f} m")
 
     pts = np.column_stack([vx, vy])
-    corners = _corners(pts, max_deviation, vx, vy, lost)
+    corners = _corners(pts, max_deviation, vx, vy, window)
     ends = [pts[0]] + [c.point for c in corners] + [pts[-1]]
-    radii = _radii(corners, ends, max_deviation, vx, vy, lost)[0] if corners else np.array([])
+    radii = _radii(corners, ends, max_deviation, vx, vy, window)[0] if corners else np.array([])
     for c, r in zip(corners, radii):
         if r < min_radius:
             raise InputError(
                 f"{name(c)} with room for R = {r:.1f} m within {max_deviation:g} m of the route "
                 f"(planner.max_deviation), below planner.min_turn_radius = {min_radius:g} m")
     # measure the path against every input point; shrink the corners where it is over
+    whole = PolylineDistance(x, y)
     for _ in range(MAX_SHRINK):
-        route = _assemble(pts, corners, radii, x, y, first_pose + pose[keep])
+        route = _assemble(pts, corners, radii, whole, first_pose + pose[keep])
         over = np.flatnonzero(route.distance > max_deviation)
         if not over.size or not corners:
             break
@@ -296,7 +321,7 @@ def smooth_polyline(x, y, min_radius: float, max_deviation: float,
     return route
 
 
-def _corners(pts, max_deviation, vx, vy, lost) -> list[Corner]:
+def _corners(pts, max_deviation, vx, vy, window) -> list[Corner]:
     """The corners of the simplified polyline, merged across short segments where that
     gives a larger radius (chord chains, clusters of junction nodes)."""
     seg = np.diff(pts, axis=0)
@@ -307,7 +332,7 @@ def _corners(pts, max_deviation, vx, vy, lost) -> list[Corner]:
     blocked: set[tuple[int, int]] = set()
     while corners:
         ends = [pts[0]] + [c.point for c in corners] + [pts[-1]]
-        radii, fit, dev, left = _radii(corners, ends, max_deviation, vx, vy, lost)
+        radii, fit, dev, left = _radii(corners, ends, max_deviation, vx, vy, window)
         # segment-limited corners, smallest first: merge across the limiting gap if it helps
         order = [k for k in np.argsort(radii) if fit[k] < dev[k] * (1 - 1e-6)]
         for k in order:
@@ -321,7 +346,7 @@ def _corners(pts, max_deviation, vx, vy, lost) -> list[Corner]:
             if merged is not None:
                 trial = corners[:a] + [merged] + corners[b + 1:]
                 t_ends = [pts[0]] + [c.point for c in trial] + [pts[-1]]
-                t_radii = _radii(trial, t_ends, max_deviation, vx, vy, lost)[0]
+                t_radii = _radii(trial, t_ends, max_deviation, vx, vy, window)[0]
                 if t_radii.min() > 0 and t_radii[a] > max(radii[a], radii[b]):
                     corners = trial
                     break
@@ -331,10 +356,10 @@ def _corners(pts, max_deviation, vx, vy, lost) -> list[Corner]:
     return corners
 
 
-def _assemble(pts, corners, radii, vx, vy, poses) -> SmoothedRoute:
+def _assemble(pts, corners, radii, distance, poses) -> SmoothedRoute:
     """Straights and fillets in order, resampled about every SAMPLE_STEP in arc length and at
-    every curvature break; (vx, vy) is the original polyline the deviation is measured to,
-    poses the input pose index of each vertex of pts."""
+    every curvature break; `distance` to the original polyline measures the deviation,
+    poses are the input pose index of each vertex of pts."""
     pieces, spans, clothoids = [], [], []
     current, s_at = pts[0], 0.0
 
@@ -375,13 +400,18 @@ def _assemble(pts, corners, radii, vx, vy, poses) -> SmoothedRoute:
     x, y, k, h = x[keep], y[keep], k[keep], np.unwrap(h[keep])
     s = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
     total = s[-1]
-    kinks = [[a, a + lc, b - lc, b] for (a, b, _), lc in zip(spans, clothoids)]
-    breaks = np.unique(np.clip(np.concatenate([[0.0, total]] + kinks), 0.0, total))
+    # the curvature profile, exactly: linear between the kinks of each fillet, 0 between
+    knots = np.array([[a, a + lc, b - lc, b] for (a, b, _), lc in zip(spans, clothoids)])
+    peaks = np.array([np.sign(t) / r for (_, _, t), r in zip(spans, radii)])
+    knot_s = np.maximum.accumulate(np.concatenate([[0.0], knots.ravel(), [total]]))
+    knot_k = np.concatenate([[0.0], (peaks[:, None] * [0, 1, 1, 0]).ravel(), [0.0]])
+    breaks = np.unique(np.clip(knot_s, 0.0, total))
     uniform = np.linspace(0.0, total, max(int(np.ceil(total / SAMPLE_STEP)), 1) + 1)
     u = np.union1d(uniform, breaks)
     u = u[np.concatenate([[True], np.diff(u) > 1e-9])]
-    x, y, k, h = (np.interp(u, s, a) for a in (x, y, k, h))
-    dist = distance_to_polyline(x, y, vx, vy)
+    x, y, h = (np.interp(u, s, a) for a in (x, y, h))
+    k = np.interp(u, knot_s, knot_k)
+    dist = distance(x, y)
     i = int(np.argmax(dist))
     info = [(int(poses[c.first]), int(poses[c.last]), float(np.rad2deg(c.turn)), float(r))
             for c, r in zip(corners, radii)]

@@ -1,0 +1,97 @@
+"""Every real route through the full default pipeline: plans, or clear errors, counted.
+
+Routes: ../shared/data/routes (6, FlightGear groundnets), ../shared/data/routes_osm (90, OSM
+taxiway graphs) and the reference route, each planned with `plan_route` and default Params
+(what `taxi-plan plan ROUTE` does). Prints a markdown table (route, outcome, length, points,
+smallest fillet R, max deviation, pushback left out, travel time, fuel, wall time) and the
+counts; `--json FILE` also writes the records. `--prepare-only` stops after route
+preparation (fast). Run: `.venv/bin/python benchmarks/corpus_routes.py [--only PATTERN]`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+from collections import Counter
+from pathlib import Path
+
+from taxi_planner.errors import InfeasibleError, InputError, VerificationError
+from taxi_planner.params import Params
+from taxi_planner.plan import plan_route
+from taxi_planner.route.load import load_route
+from taxi_planner.route.prepare import prepare_route
+
+DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
+OUTCOME = {InputError: "input error", InfeasibleError: "infeasible",
+           VerificationError: "verification"}
+
+
+def corpus(only: str | None) -> list[str]:
+    specs = ["reference"] + [str(p) for d in ("routes", "routes_osm")
+                             for p in sorted((DATA / d).glob("*.geojson"))]
+    return [s for s in specs if only is None or only in s]
+
+
+def run_one(spec: str, params: Params, prepare_only: bool) -> dict:
+    name = Path(spec).stem
+    started = time.perf_counter()
+    rec = {"route": name}
+    try:
+        route = load_route(spec)
+        prepared = prepare_route(route, params.planner)
+        sm = prepared.smoothed
+        rec.update(length_m=float(prepared.grid.s[-1]), points=int(prepared.grid.n_points),
+                   min_radius_m=min((c[3] for c in sm.corners), default=None) if sm else None,
+                   max_deviation_m=sm.max_deviation if sm else None,
+                   pushback_m=sum(prepared.pushback_left_out_m.values()))
+        if not prepare_only:
+            plan = plan_route(route, params)
+            rec.update(travel_time_s=plan.summary["travel_time_s"],
+                       fuel_kg=plan.summary["fuel_kg"],
+                       iterations=plan.summary["iterations"])
+        rec["outcome"] = "prepared" if prepare_only else "plan"
+    except (InputError, InfeasibleError, VerificationError) as exc:
+        rec.update(outcome=OUTCOME[type(exc)], reason=str(exc))
+    rec["wall_s"] = time.perf_counter() - started
+    return rec
+
+
+def fmt(value, spec: str) -> str:
+    return "" if value is None else format(value, spec)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--only", help="only routes whose path contains this")
+    ap.add_argument("--prepare-only", action="store_true")
+    ap.add_argument("--json", help="write the records to this file")
+    args = ap.parse_args()
+    params = Params()
+    print(f"machine: {platform.processor() or platform.machine()}, "
+          f"Python {platform.python_version()}")
+    print("| route | outcome | length [m] | points | min R [m] | max dev [m] | pushback [m] "
+          "| time [s] | fuel [kg] | wall [s] |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    records = []
+    for spec in corpus(args.only):
+        r = run_one(spec, params, args.prepare_only)
+        records.append(r)
+        print(f"| {r['route']} | {r['outcome']} | {fmt(r.get('length_m'), ',.0f')} | "
+              f"{fmt(r.get('points'), 'd')} | {fmt(r.get('min_radius_m'), '.1f')} | "
+              f"{fmt(r.get('max_deviation_m'), '.2f')} | {fmt(r.get('pushback_m'), '.0f')} | "
+              f"{fmt(r.get('travel_time_s'), '.1f')} | {fmt(r.get('fuel_kg'), '.3f')} | "
+              f"{r['wall_s']:.1f} |", flush=True)
+    counts = Counter(r["outcome"] for r in records)
+    print("\ncounts: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))
+          + f" of {len(records)}")
+    for r in records:
+        if "reason" in r:
+            print(f"- {r['route']}: {r['outcome']}: {r['reason']}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(records, indent=1))
+
+
+if __name__ == "__main__":
+    main()

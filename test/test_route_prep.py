@@ -1,0 +1,192 @@
+"""Route preparation on real-world input: sampling invariance, junction clusters, the exact
+deviation bound, pushbacks at the ends, grids that resolve every curvature feature."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from taxi_planner.errors import InputError
+from taxi_planner.params import Params, Planner
+from taxi_planner.plan import plan_route
+from taxi_planner.route.geometry import MIN_CLOTHOID_INTERVALS
+from taxi_planner.route.load import RouteInput
+from taxi_planner.route.prepare import PUSHBACK_MAX, prepare_route
+from taxi_planner.route.smoothing import smooth_polyline
+
+SQUARE_S = np.array([[0.0, 0.0], [400.0, 0.0], [400.0, 300.0], [700.0, 300.0]])  # 1 km, 2 x 90
+
+
+def sampled(vertices: np.ndarray, step: float | None, noise: float = 0.0):
+    """The polyline through the vertices, every segment sampled every `step` m (its ends
+    included), with Gaussian noise of `noise` m on the added samples (seeded)."""
+    if step is None:
+        return vertices[:, 0].copy(), vertices[:, 1].copy()
+    out = [vertices[:1]]
+    for a, b in zip(vertices[:-1], vertices[1:]):
+        n = max(int(np.ceil(np.linalg.norm(b - a) / step)), 1)
+        out.append(a + np.linspace(0, 1, n + 1)[1:, None] * (b - a))
+    pts = np.concatenate(out)
+    if noise:
+        inner = ~np.any(np.all(np.isclose(pts[:, None, :], vertices[None]), axis=2), axis=1)
+        pts[inner] += np.random.default_rng(7).normal(0, noise, (inner.sum(), 2))
+    return pts[:, 0], pts[:, 1]
+
+
+def brute_distance(px, py, vx, vy):
+    """Distance from points to a polyline, by brute force (oracle for the smoother's own)."""
+    ax, ay, dx, dy = vx[:-1], vy[:-1], np.diff(vx), np.diff(vy)
+    out = np.empty(len(px))
+    for i in range(0, len(px), 500):
+        qx, qy = np.asarray(px[i:i + 500])[:, None], np.asarray(py[i:i + 500])[:, None]
+        t = np.clip(((qx - ax) * dx + (qy - ay) * dy) / (dx * dx + dy * dy), 0, 1)
+        out[i:i + 500] = np.hypot(ax + t * dx - qx, ay + t * dy - qy).min(axis=1)
+    return out
+
+
+def assert_grid_resolves_curvature(prepared, planner: Planner):
+    """Every curvature break is a node; between nodes the curvature is linear (so no step
+    spans a change of curvature); curved clothoids get MIN_CLOTHOID_INTERVALS or more."""
+    grid, sm = prepared.grid, prepared.smoothed
+    at = np.searchsorted(grid.s, sm.breaks)
+    hit = np.minimum(np.abs(grid.s[np.clip(at, 0, grid.s.size - 1)] - sm.breaks),
+                     np.abs(grid.s[np.clip(at - 1, 0, grid.s.size - 1)] - sm.breaks))
+    assert hit.max() < 1e-9
+    # the exact curvature at every sample against the grid's linear interpolation
+    linear = np.interp(sm.s, grid.s, grid.curvature)
+    assert np.abs(linear - sm.curvature).max() < 1e-9 + 1e-6 * np.abs(sm.curvature).max()
+    for a, b, turn in sm.spans:
+        radius = sm.corners[0][3]
+        inside = (grid.s > max(a, 0) + 1e-9) & (grid.s < b - 1e-9)
+        if abs(turn) > 0 and np.abs(grid.curvature[inside]).max(initial=0) > 1 / radius:
+            pytest.fail("curvature above the fillet's")
+    curved = np.abs(grid.curvature) > 1 / planner.curve_radius
+    knot = np.isin(grid.s, sm.breaks)
+    runs = np.split(np.arange(grid.s.size), np.flatnonzero(knot))
+    for run in runs[1:-1]:
+        idx = np.append(run, run[-1] + 1)
+        k = grid.curvature[idx]
+        if np.ptp(k) > 1e-12 and curved[idx].any():
+            assert idx.size - 1 >= MIN_CLOTHOID_INTERVALS
+
+
+@pytest.mark.parametrize("step,noise", [(10.0, 0.0), (1.0, 0.0), (0.05, 0.0), (0.05, 0.002)])
+def test_same_geometry_same_path_whatever_the_sampling(step, noise):
+    """Vertices only, or samples every 10 m, 1 m, 5 cm (a Nav2 path; also with 2 mm noise):
+    fillet radii within 1 %, travel time within 0.5 %."""
+    params = Params()
+    base = plan_route(RouteInput(*sampled(SQUARE_S, None), "vertices"), params)
+    route = RouteInput(*sampled(SQUARE_S, step, noise), f"every {step} m")
+    prep = prepare_route(route, params.planner)
+    ref = prepare_route(RouteInput(*sampled(SQUARE_S, None), "vertices"), params.planner)
+    radii = [c[3] for c in prep.smoothed.corners]
+    assert len(radii) == 2
+    assert radii == pytest.approx([c[3] for c in ref.smoothed.corners], rel=0.01)
+    assert min(radii) > 10.0  # a 90 degree corner within 5 m: about 15.7 m
+    assert prep.smoothed.max_deviation <= params.planner.max_deviation
+    plan = plan_route(route, params)
+    assert plan.summary["travel_time_s"] == pytest.approx(base.summary["travel_time_s"],
+                                                          rel=0.005)
+
+
+def test_junction_cluster_is_one_corner_with_a_realistic_radius():
+    """A 90 degree turn drawn through three junction nodes 3 m apart (OSM style)."""
+    heading = np.deg2rad([0.0, 30.0, 60.0, 90.0])
+    legs = [300.0, 3.0, 3.0, 300.0]
+    x = np.concatenate([[0.0], np.cumsum(legs * np.cos(heading))])
+    y = np.concatenate([[0.0], np.cumsum(legs * np.sin(heading))])
+    out = smooth_polyline(x, y, min_radius=4.0, max_deviation=5.0)
+    (first, last, turn, radius), = out.corners
+    assert (first, last) == (1, 3) and turn == pytest.approx(90.0)
+    assert radius > 15.0
+    assert brute_distance(out.x, out.y, x, y).max() <= 5.0
+
+
+def test_deviation_is_measured_against_every_input_point():
+    """A polyline whose corner neighbourhood has a small notch the simplification drops: the
+    path still keeps within the bound of every input point, and reports it."""
+    x = np.array([0.0, 300.0, 300.2, 300.0, 300.0])
+    y = np.array([0.0, 0.0, 10.0, 20.0, 300.0])
+    out = smooth_polyline(x, y, min_radius=4.0, max_deviation=5.0)
+    dist = brute_distance(out.x, out.y, x, y)
+    assert dist.max() <= 5.0
+    assert out.max_deviation == pytest.approx(dist.max(), abs=1e-9)
+
+
+def test_corner_that_does_not_fit_names_pose_and_s():
+    with pytest.raises(InputError, match=r"corner at pose 2 turns 90 deg at s = 250\.0 m.*"
+                                         r"planner.min_turn_radius = 30 m"):
+        smooth_polyline([0, 50, 250, 250], [0, 0, 0, 200], min_radius=30.0, max_deviation=5.0)
+
+
+def stand_route(out_m: float, back_deg: float, taxi: np.ndarray):
+    """A stand link of out_m metres, a reversal of back_deg, then the taxi polyline."""
+    t = np.deg2rad(back_deg)  # the stand link's direction: +x turned by back_deg
+    stand = np.array([[-out_m * np.cos(t), -out_m * np.sin(t)]])
+    return np.concatenate([stand, taxi])
+
+
+def test_pushback_at_the_start_and_end_is_left_out_and_reported():
+    taxi = np.array([[0.0, 0.0], [500.0, 0.0], [500.0, 400.0]])
+    pts = stand_route(80.0, 170.0, taxi)
+    pts = np.concatenate([pts, [[500.0 + 50 * np.sin(np.deg2rad(10)),
+                                 400.0 - 50 * np.cos(np.deg2rad(10))]]])  # into a stand
+    route = RouteInput(pts[:, 0], pts[:, 1], "stand")
+    prepared = prepare_route(route, Planner())
+    assert prepared.pushback_left_out_m["start"] == pytest.approx(80.0)
+    assert prepared.pushback_left_out_m["end"] == pytest.approx(50.0)
+    assert prepared.grid.s[-1] == pytest.approx(900.0, abs=12.0)  # fillet shortcut only
+    plan = plan_route(route, Params())
+    assert plan.summary["pushback_left_out_m"] == prepared.pushback_left_out_m
+
+
+def test_reversal_in_the_middle_stays_an_error():
+    far = PUSHBACK_MAX + 100.0
+    pts = np.array([[0.0, 0.0], [far, 0.0], [far - 300 * np.cos(0.1), 300 * np.sin(0.1)]])
+    with pytest.raises(InputError, match=r"reversal at pose 1 \(s = 300\.0 m\)"):
+        prepare_route(RouteInput(pts[:, 0], pts[:, 1], "mid"), Planner())
+
+
+def test_short_fillet_between_opposite_corners_is_resolved():
+    """The issue's spurious infeasibility: a short, wide fillet between two opposite corners
+    must have grid nodes at its ends and its clothoid junctions."""
+    x = np.array([0.0, 400.0, 420.0, 900.0])
+    y = np.array([0.0, 0.0, 0.3, 0.3])
+    planner = Planner()
+    prepared = prepare_route(RouteInput(x, y, "jog"), planner)
+    assert_grid_resolves_curvature(prepared, planner)
+
+
+@st.composite
+def taxiway_polylines(draw):
+    """Corners of 0-120 deg, drawn through clusters of 1-3 nodes 2-6 m apart; segments of
+    2-500 m between corners."""
+    n = draw(st.integers(1, 6))
+    heading, pts = 0.0, [np.zeros(2)]
+    pts.append(pts[-1] + draw(st.floats(2, 500)) * np.array([1.0, 0.0]))
+    for _ in range(n):
+        turn = np.deg2rad(draw(st.floats(0, 120))) * draw(st.sampled_from([-1, 1]))
+        nodes = draw(st.integers(1, 3))
+        for k in range(nodes):
+            heading += turn / nodes
+            leg = draw(st.floats(2, 6)) if k < nodes - 1 else draw(st.floats(2, 500))
+            pts.append(pts[-1] + leg * np.array([np.cos(heading), np.sin(heading)]))
+    return np.array(pts)
+
+
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(pts=taxiway_polylines())
+def test_property_taxiway_polylines_prepare_within_the_bound(pts):
+    planner = Planner(smoothing="fillet")
+    x, y = pts[:, 0], pts[:, 1]
+    try:
+        prepared = prepare_route(RouteInput(x, y, "random"), planner)
+    except InputError as exc:
+        # only two close opposite corners too sharp for min_turn_radius may be refused,
+        # never the deviation bound
+        assert "min_turn_radius" in str(exc), str(exc)
+        return
+    sm = prepared.smoothed
+    assert brute_distance(sm.x, sm.y, x, y).max() <= planner.max_deviation
+    assert min((c[3] for c in sm.corners), default=np.inf) >= planner.min_turn_radius * (1 - 1e-9)
+    assert_grid_resolves_curvature(prepared, planner)
