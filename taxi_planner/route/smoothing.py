@@ -229,7 +229,12 @@ def _merge(a: Corner, b: Corner) -> Corner | None:
 
 
 def _radii(corners, ends, max_deviation, vx, vy, window):
-    """Per corner: (allowed R, R the segments allow, R the deviation allows, limiting side)."""
+    """Per corner: (allowed R, R the segments allow, R the deviation allows, limiting side).
+
+    Each segment is first shared by the fillets at its ends at a common R; then, smallest R
+    first, each corner takes what its neighbours leave of its two segments (a tiny turn next
+    to a sharp corner limited by the deviation gets a long, gentle fillet, not a kink).
+    """
     # signed: consecutive corners lie on one line, the later one ahead (else the merge failed)
     lines = [corners[0].d_in] + [c.d_out for c in corners]
     gaps = np.array([(b - a) @ d for a, b, d in zip(ends[:-1], ends[1:], lines)])
@@ -240,9 +245,18 @@ def _radii(corners, ends, max_deviation, vx, vy, window):
         if c.dev_radius is None:
             c.dev_radius = _deviation_radius(c, c.unit, vx, vy,
                                              DEVIATION_MARGIN * max_deviation, window(c))
-    fit = np.minimum(share[:-1], share[1:])
     dev = np.array([c.dev_radius for c in corners])
-    return np.minimum(np.minimum(fit, dev), MAX_RADIUS), fit, dev, share[:-1] <= share[1:]
+    radii = np.minimum(np.minimum(np.minimum(share[:-1], share[1:]), dev), MAX_RADIUS)
+    r = np.concatenate([[0.0], radii, [0.0]])  # padded: the route's ends need nothing
+    room = np.empty((len(corners), 2))
+    for k in np.argsort(radii, kind="stable") + 1:  # Gauss-Seidel: stays feasible
+        n = max(need[k], 1e-12)
+        left = np.inf if k == 1 else (gaps[k - 1] - r[k - 1] * need[k - 1]) / n
+        right = np.inf if k == len(corners) else (gaps[k] - r[k + 1] * need[k + 1]) / n
+        room[k - 1] = left, right
+        r[k] = min(left, right, dev[k - 1], MAX_RADIUS)
+    fit = room.min(axis=1)
+    return r[1:-1], fit, dev, room[:, 0] <= room[:, 1]
 
 
 def smooth_polyline(x, y, min_radius: float, max_deviation: float,
@@ -401,11 +415,12 @@ def _assemble(pts, corners, radii, distance, poses) -> SmoothedRoute:
     s = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
     total = s[-1]
     # the curvature profile, exactly: linear between the kinks of each fillet, 0 between
-    knots = np.array([[a, a + lc, b - lc, b] for (a, b, _), lc in zip(spans, clothoids)])
-    peaks = np.array([np.sign(t) / r for (_, _, t), r in zip(spans, radii)])
-    knot_s = np.maximum.accumulate(np.concatenate([[0.0], knots.ravel(), [total]]))
-    knot_k = np.concatenate([[0.0], (peaks[:, None] * [0, 1, 1, 0]).ravel(), [0.0]])
-    breaks = np.unique(np.clip(knot_s, 0.0, total))
+    # (np.interp holds the end values, 0, beyond the first and last knots)
+    knots = [[a, a + lc, b - lc, b] for (a, b, _), lc in zip(spans, clothoids)]
+    knot_s = np.maximum.accumulate(np.ravel(knots)) if knots else np.zeros(1)
+    knot_k = np.ravel([[0.0, np.sign(t) / r, np.sign(t) / r, 0.0]
+                       for (_, _, t), r in zip(spans, radii)]) if knots else np.zeros(1)
+    breaks = np.unique(np.clip(np.concatenate([[0.0, total], knot_s]), 0.0, total))
     uniform = np.linspace(0.0, total, max(int(np.ceil(total / SAMPLE_STEP)), 1) + 1)
     u = np.union1d(uniform, breaks)
     u = u[np.concatenate([[True], np.diff(u) > 1e-9])]
