@@ -5,7 +5,8 @@ taxiway graphs) and the reference route, each planned with `plan_route` and defa
 (what `taxi-plan plan ROUTE` does). Prints a markdown table (route, outcome, length, points,
 smallest fillet R, max deviation, pushback left out, travel time, fuel, wall time) and the
 counts; `--json FILE` also writes the records. `--prepare-only` stops after route
-preparation (fast). Run: `.venv/bin/python benchmarks/corpus_routes.py [--only PATTERN]`.
+preparation (fast); `--shard K/N` runs every N-th route from the K-th (K = 0..N-1), for
+parallel runs. Run: `.venv/bin/python benchmarks/corpus_routes.py [--only PATTERN]`.
 """
 
 from __future__ import annotations
@@ -28,10 +29,11 @@ OUTCOME = {InputError: "input error", InfeasibleError: "infeasible",
            VerificationError: "verification"}
 
 
-def corpus(only: str | None) -> list[str]:
+def corpus(only: str | None, shard: str) -> list[str]:
     specs = ["reference"] + [str(p) for d in ("routes", "routes_osm")
                              for p in sorted((DATA / d).glob("*.geojson"))]
-    return [s for s in specs if only is None or only in s]
+    k, n = (int(v) for v in shard.split("/"))
+    return [s for s in specs[k::n] if only is None or only in s]
 
 
 def run_one(spec: str, params: Params, prepare_only: bool) -> dict:
@@ -66,6 +68,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--only", help="only routes whose path contains this")
     ap.add_argument("--prepare-only", action="store_true")
+    ap.add_argument("--shard", default="0/1", help="K/N: every N-th route from the K-th")
     ap.add_argument("--json", help="write the records to this file")
     args = ap.parse_args()
     params = Params()
@@ -75,7 +78,7 @@ def main() -> None:
           "| time [s] | fuel [kg] | wall [s] |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     records = []
-    for spec in corpus(args.only):
+    for spec in corpus(args.only, args.shard):
         r = run_one(spec, params, args.prepare_only)
         records.append(r)
         print(f"| {r['route']} | {r['outcome']} | {fmt(r.get('length_m'), ',.0f')} | "

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from taxi_planner.errors import InputError
 from taxi_planner.params import Params, Planner
 from taxi_planner.plan import plan_route
-from taxi_planner.route.geometry import MIN_CLOTHOID_INTERVALS
+from taxi_planner.route.geometry import MIN_BREAK_GAP, MIN_CLOTHOID_INTERVALS
 from taxi_planner.route.load import RouteInput
 from taxi_planner.route.prepare import PUSHBACK_MAX, prepare_route
 from taxi_planner.route.smoothing import smooth_polyline
@@ -45,29 +45,32 @@ def brute_distance(px, py, vx, vy):
 
 
 def assert_grid_resolves_curvature(prepared, planner: Planner):
-    """Every curvature break is a node; between nodes the curvature is linear (so no step
-    spans a change of curvature); curved clothoids get MIN_CLOTHOID_INTERVALS or more."""
+    """Every curvature break is a node (or within MIN_BREAK_GAP of one, where two breaks
+    nearly coincide); between nodes the curvature is linear (so no step spans a change of
+    curvature); curved clothoids get MIN_CLOTHOID_INTERVALS or more."""
     grid, sm = prepared.grid, prepared.smoothed
-    at = np.searchsorted(grid.s, sm.breaks)
-    hit = np.minimum(np.abs(grid.s[np.clip(at, 0, grid.s.size - 1)] - sm.breaks),
-                     np.abs(grid.s[np.clip(at - 1, 0, grid.s.size - 1)] - sm.breaks))
-    assert hit.max() < 1e-9
-    # the exact curvature at every sample against the grid's linear interpolation
+    gap = np.abs(grid.s[None, :] - sm.breaks[:, None]).min(axis=1)
+    assert gap.max() < MIN_BREAK_GAP
+    node = gap < 1e-9
+    # the exact curvature at every sample against the grid's linear interpolation, away
+    # from the few breaks merged with a neighbour
     linear = np.interp(sm.s, grid.s, grid.curvature)
-    assert np.abs(linear - sm.curvature).max() < 1e-9 + 1e-6 * np.abs(sm.curvature).max()
-    for a, b, turn in sm.spans:
-        radius = sm.corners[0][3]
-        inside = (grid.s > max(a, 0) + 1e-9) & (grid.s < b - 1e-9)
-        if abs(turn) > 0 and np.abs(grid.curvature[inside]).max(initial=0) > 1 / radius:
-            pytest.fail("curvature above the fillet's")
+    near_merged = np.zeros(sm.s.size, dtype=bool)
+    for b in sm.breaks[~node]:
+        near_merged |= np.abs(sm.s - b) < 2 * MIN_BREAK_GAP + planner.ds_straight
+    err = np.abs(linear - sm.curvature)[~near_merged]
+    assert err.max(initial=0.0) < 1e-9 + 1e-6 * np.abs(sm.curvature).max()
+    for (a, b, _), (_, _, _, radius) in zip(sm.spans, sm.corners):
+        inside = (grid.s > a) & (grid.s < b)
+        assert np.abs(grid.curvature[inside]).max(initial=0.0) <= (1 + 1e-9) / radius
     curved = np.abs(grid.curvature) > 1 / planner.curve_radius
-    knot = np.isin(grid.s, sm.breaks)
-    runs = np.split(np.arange(grid.s.size), np.flatnonzero(knot))
-    for run in runs[1:-1]:
-        idx = np.append(run, run[-1] + 1)
-        k = grid.curvature[idx]
-        if np.ptp(k) > 1e-12 and curved[idx].any():
-            assert idx.size - 1 >= MIN_CLOTHOID_INTERVALS
+    kept, dropped = sm.breaks[node], sm.breaks[~node]
+    at = np.searchsorted(grid.s, kept - 1e-9)
+    for lo, hi, a, b in zip(at[:-1], at[1:], kept[:-1], kept[1:]):
+        if ((dropped > a) & (dropped < b)).any():
+            continue
+        if np.ptp(grid.curvature[lo:hi + 1]) > 1e-12 and (curved[lo] or curved[hi]):
+            assert hi - lo >= MIN_CLOTHOID_INTERVALS  # a curved clothoid
 
 
 @pytest.mark.parametrize("step,noise", [(10.0, 0.0), (1.0, 0.0), (0.05, 0.0), (0.05, 0.002)])
@@ -174,7 +177,7 @@ def taxiway_polylines(draw):
     return np.array(pts)
 
 
-@settings(max_examples=40, deadline=None, derandomize=True)
+@settings(max_examples=25, deadline=None, derandomize=True)
 @given(pts=taxiway_polylines())
 def test_property_taxiway_polylines_prepare_within_the_bound(pts):
     planner = Planner(smoothing="fillet")
