@@ -3,6 +3,7 @@ deviation bound, pushbacks at the ends, grids that resolve every curvature featu
 
 import numpy as np
 import pytest
+from conftest import SHARED
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -10,7 +11,7 @@ from taxi_planner.errors import InputError
 from taxi_planner.params import Params, Planner
 from taxi_planner.plan import plan_route
 from taxi_planner.route.geometry import MIN_BREAK_GAP, MIN_CLOTHOID_INTERVALS
-from taxi_planner.route.load import RouteInput
+from taxi_planner.route.load import RouteInput, load_route
 from taxi_planner.route.prepare import PUSHBACK_MAX, prepare_route
 from taxi_planner.route.smoothing import smooth_polyline
 
@@ -73,12 +74,17 @@ def assert_grid_resolves_curvature(prepared, planner: Planner):
             assert hi - lo >= MIN_CLOTHOID_INTERVALS  # a curved clothoid
 
 
+@pytest.fixture(scope="module")
+def vertices_plan():
+    return plan_route(RouteInput(*sampled(SQUARE_S, None), "vertices"), Params())
+
+
 @pytest.mark.parametrize("step,noise", [(10.0, 0.0), (1.0, 0.0), (0.05, 0.0), (0.05, 0.002)])
-def test_same_geometry_same_path_whatever_the_sampling(step, noise):
+def test_same_geometry_same_path_whatever_the_sampling(vertices_plan, step, noise):
     """Vertices only, or samples every 10 m, 1 m, 5 cm (a Nav2 path; also with 2 mm noise):
     fillet radii within 1 %, travel time within 0.5 %."""
     params = Params()
-    base = plan_route(RouteInput(*sampled(SQUARE_S, None), "vertices"), params)
+    base = vertices_plan
     route = RouteInput(*sampled(SQUARE_S, step, noise), f"every {step} m")
     prep = prepare_route(route, params.planner)
     ref = prepare_route(RouteInput(*sampled(SQUARE_S, None), "vertices"), params.planner)
@@ -192,4 +198,23 @@ def test_property_taxiway_polylines_prepare_within_the_bound(pts):
     sm = prepared.smoothed
     assert brute_distance(sm.x, sm.y, x, y).max() <= planner.max_deviation
     assert min((c[3] for c in sm.corners), default=np.inf) >= planner.min_turn_radius * (1 - 1e-9)
+    assert_grid_resolves_curvature(prepared, planner)
+
+
+SHARED_ROUTES = sorted(p.relative_to(SHARED).as_posix() for d in ("routes", "routes_osm")
+                       for p in (SHARED / d).glob("*.geojson"))
+
+
+@pytest.mark.skipif(not SHARED_ROUTES, reason=f"shared data not available under {SHARED}")
+@pytest.mark.parametrize("name", SHARED_ROUTES)
+def test_every_real_route_prepares_within_the_bound(name):
+    """All 96 real routes (FlightGear and OSM): no bound failure, no corner below the
+    minimum radius, the deviation rechecked by brute force, the grid resolves curvature."""
+    route = load_route(str(SHARED / name))
+    planner = Planner()
+    prepared = prepare_route(route, planner)
+    sm = prepared.smoothed
+    dist = brute_distance(sm.x, sm.y, route.x, route.y)
+    assert dist.max() <= planner.max_deviation
+    assert min(c[3] for c in sm.corners) >= planner.min_turn_radius
     assert_grid_resolves_curvature(prepared, planner)
