@@ -266,7 +266,8 @@ def smooth_polyline(x, y, min_radius: float, max_deviation: float,
     first_pose: the input pose index of the first point, for messages (after a cut).
     Where a corner does not fit, the simplification is retried with the coarser tolerances
     of SIMPLIFY_RETRY (a small jog between two close opposite corners is then left out, the
-    deviation it costs counted); if none fits, the error is the first one's.
+    deviation measured against the input as always); if none fits, the error is the first
+    one's.
     """
     x, y, pose = clean_points(x, y, where)
     keep = simplify_polyline(x, y, SIMPLIFY_SHARE * max_deviation)
@@ -290,6 +291,7 @@ def _smooth_simplified(x, y, pose, tolerance, min_radius, max_deviation, where,
     def window(c: Corner) -> PolylineDistance:  # the input points near a corner
         lo, hi = keep[max(c.first - 2, 0)], keep[min(c.last + 2, keep.size - 1)]
         return PolylineDistance(x[lo:hi + 1], y[lo:hi + 1])
+
     s_vertex = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])[keep]
 
     def name(c: Corner) -> str:
