@@ -103,7 +103,7 @@ def test_parameters_validated_and_replan_on_change(ros):
     ([(0.0, 0.0)], "map", "at least 2"),
     ([(0.0, 0.0), (float("nan"), 1.0)], "map", "not finite"),
     ([(5.0, 5.0)] * 4, "map", "identical"),
-    ([(0.0, 0.0), (100.0, 0.0), (0.0, 1.0)], "map", "reversal"),
+    ([(0.0, 0.0), (500.0, 0.0), (0.0, 1.0)], "map", "reversal"),  # not near an end
     ([(0.0, 0.0), (300.0, 0.0)], "odom", "frame_id"),
 ])
 def test_bad_route_gives_error_then_good_route_plans(ros, xy, frame, needle):
