@@ -16,6 +16,8 @@ taxi_planner:
       main_cornering_stiffness: 616000.0   # N/rad per gear, Table I
       nose_force_max: 3298.6           # N, Table I
       gravity: 9.81                    # m/s^2
+      steering_angle_max: 1.3089969389957472   # rad (75 deg), A320 tiller; null = none
+      steering_rate_max: 0.3490658503988659    # rad/s (20 deg/s), assumed; null = none
     motor:
       torque_max: 12000.0              # N m per motor
       power_max: 120000.0              # W per motor
@@ -25,12 +27,15 @@ taxi_planner:
       cooling_coefficient: 0.0016666666666666668  # 1/s, k_c of eq. (13)
       ambient_temperature: 15.0        # degC
       temperature_max: 150.0           # degC
+      initial_temperature: null        # degC at the start; null = ambient
     apu:
       idle_fuel_flow: 0.02             # kg/s, Table I
       fuel_per_watt: 6.95e-08          # kg/(s W), Table I
     planner:
       epsilon: 0.0                     # 0 = fuel, 1 = time, eq. (33)
       heat_limit: null                 # N^2 m^2 s per motor, eq. (29); null = none
+      thermal_limit: temperature       # temperature (eq. 13, theta <= temperature_max) or none
+      jerk_max: 1.0                    # m/s^3, longitudinal jerk bound; null = none
       start_speed: 0.1                 # m/s
       end_speed: 0.1                   # m/s
       ds_straight: 20.0                # m

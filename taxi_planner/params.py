@@ -21,6 +21,7 @@ NODE_NAME = "taxi_planner"
 CORNERING_MODELS = ("sideslip", "paper")
 POWER_MODELS = ("exact", "line")
 SMOOTHING = ("auto", "fillet", "spline")
+THERMAL_LIMITS = ("temperature", "none")
 
 
 def _p(default, unit, lo, hi, doc, source, *, lo_open=False, nullable=False, choices=None):
@@ -57,6 +58,15 @@ class Aircraft:
                                "Table I", lo_open=True)
     gravity: float = _p(9.81, "m/s^2", 0.0, 30.0, "gravity acceleration g", "standard",
                         lo_open=True)
+    steering_angle_max: float | None = _p(
+        math.radians(75.0), "rad", 0.0, math.pi / 2, "nose-wheel steering angle bound |delta|; "
+        "null for none", "A320 FCOM DSC-32-20: the hand wheels steer up to 75 deg (below 20 kt)",
+        lo_open=True, nullable=True)
+    steering_rate_max: float | None = _p(
+        math.radians(20.0), "rad/s", 0.0, 10.0, "nose-wheel steering rate bound |d delta/dt|; "
+        "null for none", "assumed: 20 deg/s, the upper end of the 10-20 deg/s of hydraulic "
+        "nose-wheel steering servos (no public A320 figure); full tiller in 3.75 s",
+        lo_open=True, nullable=True)
 
     @property
     def rolling_resistance(self) -> float:
@@ -90,6 +100,16 @@ class Motor:
                                     "ISA sea level")
     temperature_max: float = _p(150.0, "degC", -80.0, 400.0, "critical-point temperature limit",
                                 "assumed: class H insulation with margin")
+    initial_temperature: float | None = _p(None, "degC", -80.0, 400.0, "critical-point "
+                                           "temperature at the start of the route; null for "
+                                           "ambient", "chosen: a cold motor", nullable=True)
+
+    @property
+    def start_temperature(self) -> float:
+        """theta at s = 0 in degC: initial_temperature, or ambient if that is null."""
+        if self.initial_temperature is None:
+            return self.ambient_temperature
+        return self.initial_temperature
 
 
 @dataclass(frozen=True)
@@ -110,6 +130,14 @@ class Planner:
     heat_limit: float | None = _p(None, "N^2 m^2 s", 0.0, math.inf, "heat budget E_h,max per "
                                   "motor, eq. (29); null for none", "Table II calibration",
                                   lo_open=True, nullable=True)
+    thermal_limit: str = _p("temperature", "", None, None, "temperature: both motors stay "
+                            "within motor.temperature_max at every grid point by eq. (13) with "
+                            "cooling; none: no temperature constraint (heat_limit still applies)",
+                            "issue 7", choices=THERMAL_LIMITS)
+    jerk_max: float | None = _p(1.0, "m/s^3", 0.0, 100.0, "longitudinal jerk bound |da/dt|; "
+                                "null for none", "chosen: within the 0.5-2 m/s^3 comfort range "
+                                "of rail and road vehicles (Hoberock 1977 survey; de Winkel et "
+                                "al. 2023)", lo_open=True, nullable=True)
     start_speed: float = _p(0.1, "m/s", 0.0, 100.0, "speed at the first grid point",
                             "paper, Sec. IV", lo_open=True)
     end_speed: float = _p(0.1, "m/s", 0.0, 100.0, "speed at the last grid point",
@@ -235,6 +263,10 @@ def check_consistency(params: Params, where: str = "") -> None:
     if pl.ds_curve > pl.ds_straight:
         raise InputError(f"{where}planner.ds_curve = {pl.ds_curve} exceeds "
                          f"planner.ds_straight = {pl.ds_straight}")
+    mo = params.motor
+    if pl.thermal_limit == "temperature" and mo.start_temperature > mo.temperature_max:
+        raise InputError(f"{where}motor.initial_temperature = {mo.start_temperature} exceeds "
+                         f"motor.temperature_max = {mo.temperature_max}")
     for key in ("start_speed", "end_speed"):
         if getattr(pl, key) > pl.speed_limit_straight:
             raise InputError(f"{where}planner.{key} = {getattr(pl, key)} exceeds "

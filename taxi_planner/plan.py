@@ -14,13 +14,14 @@ import numpy as np
 
 from .errors import InfeasibleError, VerificationError
 from .model import vehicle as model
+from .model.flyability import interval_rates, reversals
 from .model.sideslip import initial_speeds, sideslip_from_solution, sideslip_from_speeds
 from .params import Params
 from .route.geometry import Grid
 from .route.load import RouteInput
 from .route.prepare import prepare_route
-from .solve.cvxpy_backend import BETA_TRUST, solve
-from .solve.diagnose import diagnose_infeasible, diagnose_slack
+from .solve.cvxpy_backend import BETA_TRUST, LimitRows, solve
+from .solve.diagnose import diagnose_infeasible, diagnose_limits, diagnose_slack
 
 REL_TOL = 1e-4  # recomputed time / fuel / heat vs the solver's epigraph values
 BOUND_TOL = 1e-5  # relative slack allowed on bounds
@@ -29,8 +30,10 @@ RESIDUAL_TOL = {"paper": 1e-6, "sideslip": 1e-4}  # of m g: eqs. (23)-(25), exac
 SEQ_MAX_ITER = 40
 RELAX_AFTER = 4  # from this iteration on, the linearisation point is under-relaxed
 RELAXATION = 0.5
+STALL_AFTER = 8  # a converged iterate that still needs limit slack from here on is infeasible
 ELASTIC_WEIGHT = 100.0  # per unit of bound violation, in the scaled objective (about 1)
 SLACK_TOL = 1e-6  # a sideslip plan is accepted only with slack below this
+LIMIT_TOL = 1e-3  # relative: temperature (of its rise), steering and jerk limits, exactly
 
 
 @dataclass
@@ -88,6 +91,8 @@ def plan_on_grid(grid: Grid, params: Params, started: float | None = None) -> Pl
         raise InfeasibleError(diagnose_infeasible(grid, effort, params, sol.status))
     if sol.status == "optimal" and sol.slack is not None and sol.slack.max() > SLACK_TOL:
         raise InfeasibleError(diagnose_slack(grid, effort, params, sol))
+    if sol.status == "optimal" and _limit_slack(sol) > SLACK_TOL:
+        raise InfeasibleError(diagnose_limits(grid, params, sol, slip))
     if sol.status != "optimal":
         raise VerificationError(f"solver stopped with status {sol.status}; no plan published")
     plan = _post_process(grid, params, slip, sol)
@@ -99,21 +104,26 @@ def plan_on_grid(grid: Grid, params: Params, started: float | None = None) -> Pl
 
 
 def solve_sequential(grid: Grid, params: Params):
-    """Solve with the configured power and cornering models.
+    """Solve with the configured power, cornering and flyability models.
 
     Returns (solution, sideslip, effort map, info). One solve for the paper's model with the
-    power line (28). Otherwise sequential convex programming, each solve convex and globally
-    optimal for its data:
+    power line (28) and no flyability limits. Otherwise sequential convex programming, each
+    solve convex and globally optimal for its data:
     - power `exact`: each solve replaces eq. (12) by its tangents at the previous speeds
       (convex-concave procedure: every solve respects (12));
     - cornering `sideslip`: beta is a variable; the main-gear force is linearised in
       (beta, beta') around the previous solve's beta (the first from a steady-turn design,
       sideslip.sideslip_from_speeds), within a trust region, and the small product terms use
       the previous beta. These solves are elastic (bounds may be exceeded at an exact L1
-      penalty), and a plan is accepted only with zero slack.
-    It stops when the objective changes by less than SEQ_TOL (relative), the slack is zero
-    and (sideslip) eqs. (23)-(25) hold with the exact model to RESIDUAL_TOL; info reports
-    the iterations and the last changes of the objective and of beta.
+      penalty), and a plan is accepted only with zero slack;
+    - the temperature limit (13) with cooling factors from the previous interval times, the
+      steering angle (4) linearised at the previous nose force and sideslip, and the rate
+      limits (steering rate, jerk) against the tangent of the interval times at the previous
+      speeds (LimitRows; all elastic, accepted only with zero slack).
+    It stops when the objective changes by less than SEQ_TOL (relative), the slack is zero,
+    (sideslip) eqs. (23)-(25) hold with the exact model to RESIDUAL_TOL and every limit holds
+    when recomputed exactly (exact_limits); info reports the iterations and the last changes
+    of the objective and of beta.
     """
     pl = params.planner
     sideslip = pl.cornering_model == "sideslip"
@@ -127,13 +137,18 @@ def solve_sequential(grid: Grid, params: Params):
     trust = BETA_TRUST
     b_hat, sol, solve_time = None, None, 0.0
     a_hat, b_lin = np.zeros(grid.n_points), initial_speeds(grid, params)
+    force_hat = None
+    sequential = sideslip or exact or _has_limits(params)
     info = {"iterations": 1, "objective_change": 0.0, "sideslip_change_rad": 0.0}
     for iteration in range(1, SEQ_MAX_ITER + 1):
         effort = model.effort_map(grid.curvature, grid.curvature_rate, lin, params.aircraft,
                                   free_beta=sideslip, a_hat=a_hat, b_hat=b_lin)
+        if force_hat is None:
+            force_hat = effort.efforts(a_hat, b_lin, lin)[:, 2]
+        limits = limit_rows(grid, params, b_lin if b_hat is None else b_hat, force_hat, lin)
         new = solve(grid, effort, params, pl.epsilon, pl.heat_limit,
                     tangent_at=b_hat if exact else None, elastic=elastic,
-                    beta_hat=lin.beta if sideslip else None, beta_trust=trust)
+                    beta_hat=lin.beta if sideslip else None, beta_trust=trust, limits=limits)
         solve_time += new.solve_time
         if sideslip and new.status == "solver_error" and iteration < SEQ_MAX_ITER:
             trust *= 0.5  # a failed step: retry from the same point with a smaller step
@@ -150,15 +165,21 @@ def solve_sequential(grid: Grid, params: Params):
         sol = new
         info = {"iterations": iteration, "objective_change": float(change),
                 "sideslip_change_rad": d_beta}
-        if not (sideslip or exact):
+        if not sequential:
             break
-        no_slack = sol.slack is None or sol.slack.max() <= SLACK_TOL
+        no_slack = (sol.slack is None or sol.slack.max() <= SLACK_TOL) and (
+            _limit_slack(sol) <= SLACK_TOL)
         consistent = (not sideslip or dynamics_error(grid, sol, slip, params)
                       <= RESIDUAL_TOL["sideslip"])
-        settled = sol.status == "optimal" and no_slack and consistent
+        within = not limit_problems(exact_limits(grid, params, sol, slip), params)
+        settled = sol.status == "optimal" and no_slack and consistent and within
         if settled and change <= SEQ_TOL:
             break
+        if (iteration >= STALL_AFTER and change <= SEQ_TOL and _limit_slack(sol) > SLACK_TOL
+                and (sol.slack is None or sol.slack.max() <= SLACK_TOL)):
+            break  # converged onto a limit it cannot meet: diagnosed in plan_on_grid
         b_hat = np.maximum(sol.b, 1e-6)
+        force_hat = sol.nose_force
         # next linearisation point: under-relaxed, which damps two-cycles and keeps the
         # fixed points (where solution and point agree)
         w = 1.0 if iteration < RELAX_AFTER else RELAXATION
@@ -166,6 +187,64 @@ def solve_sequential(grid: Grid, params: Params):
         if sideslip:
             lin = sideslip_from_solution(grid, w * sol.beta + (1 - w) * lin.beta)
     return dataclasses.replace(sol, solve_time=solve_time), slip, effort, info
+
+
+def _has_limits(params: Params) -> bool:
+    ac, pl = params.aircraft, params.planner
+    return (pl.thermal_limit != "none" or pl.jerk_max is not None
+            or ac.steering_angle_max is not None or ac.steering_rate_max is not None)
+
+
+def _limit_slack(sol) -> float:
+    return max((float(v.max(initial=0.0)) for v in (sol.limit_slack or {}).values()),
+               default=0.0)
+
+
+def limit_rows(grid: Grid, params: Params, b_hat: np.ndarray, force_hat: np.ndarray,
+               slip: model.Sideslip) -> LimitRows:
+    """The flyability limits linearised at speeds b_hat, nose force force_hat and sideslip
+    slip (the previous iterate)."""
+    ac, pl = params.aircraft, params.planner
+    tangent = model.interval_time_tangent(grid.s, b_hat) + (b_hat,)
+    thermal = (model.cooling_factors(tangent[0], params.motor)
+               if pl.thermal_limit == "temperature" else None)
+    steering = None
+    if ac.steering_angle_max is not None or ac.steering_rate_max is not None:
+        steering = model.steering_slopes(force_hat, grid.curvature, slip, ac) + (
+            force_hat, slip.beta, slip.dbeta)
+    return LimitRows(thermal=thermal, dt_tangent=tangent, steering=steering)
+
+
+def exact_limits(grid: Grid, params: Params, sol, slip: model.Sideslip) -> dict:
+    """The flyability quantities of a solution, recomputed with the exact equations: motor
+    temperatures by eq. (13) (degC), steering angle by eq. (4) (rad), steering rate (rad/s)
+    and jerk (m/s^3) per interval."""
+    v = np.sqrt(np.maximum(sol.b, 0.0))
+    dt = model.interval_times(grid.s, v)
+    t = np.concatenate([[0.0], np.cumsum(dt)])
+    delta = model.steering_angle(sol.nose_force, grid.curvature, slip, params.aircraft)
+    return {"temperature": np.maximum(model.temperature(sol.torque_l, dt, params.motor),
+                                      model.temperature(sol.torque_r, dt, params.motor)),
+            "steering_angle": delta, "steering_rate": interval_rates(delta, t),
+            "jerk": interval_rates(sol.a, t)}
+
+
+def limit_problems(q: dict, params: Params) -> list[str]:
+    """Which flyability limits the exact quantities q (exact_limits) break, as text."""
+    ac, mo, pl = params.aircraft, params.motor, params.planner
+    out = []
+    rise = mo.temperature_max - mo.ambient_temperature
+    if pl.thermal_limit == "temperature" and (
+            q["temperature"].max() > mo.temperature_max + LIMIT_TOL * rise):
+        out.append(f"motor temperature {q['temperature'].max():.2f} degC > "
+                   f"{mo.temperature_max:g} degC (eq. 13)")
+    for key, bound, unit in (("steering_angle", ac.steering_angle_max, "rad"),
+                             ("steering_rate", ac.steering_rate_max, "rad/s"),
+                             ("jerk", pl.jerk_max, "m/s^3")):
+        worst = float(np.abs(q[key]).max(initial=0.0))
+        if bound is not None and worst > bound * (1 + LIMIT_TOL):
+            out.append(f"{key.replace('_', ' ')} {worst:.4g} {unit} > {bound:.4g} {unit}")
+    return out
 
 
 def dynamics_error(grid: Grid, sol, slip: model.Sideslip, params: Params) -> float:
@@ -204,6 +283,12 @@ def _post_process(grid: Grid, params: Params, slip: model.Sideslip, sol) -> Plan
         "max_motor_power_w": float(max(np.abs(p_l).max(), np.abs(p_r).max())),
         "max_speed_mps": float(v.max()),
         "max_motor_temperature_c": {"left": float(temp_l.max()), "right": float(temp_r.max())},
+        "max_steering_angle_deg": float(np.rad2deg(np.abs(delta).max())),
+        "max_steering_rate_deg_s": float(np.rad2deg(np.abs(interval_rates(delta, t)).max())),
+        "max_jerk_mps3": float(np.abs(interval_rates(sol.a, t)).max()),
+        "reversals": {"nose_gear_force": reversals(sol.nose_force, ac.nose_force_max),
+                      "differential_torque": reversals(sol.torque_r - sol.torque_l,
+                                                       mo.torque_max)},
         "n_points": int(grid.n_points),
     }
     return Plan(
@@ -262,6 +347,11 @@ def verify(plan: Plan, sol) -> None:
         problems.append("nose-gear force bound violated")
     if np.any(plan.v > g.speed_limit * (1 + BOUND_TOL)):
         problems.append("speed limit (34) violated")
+    problems += limit_problems(
+        {"temperature": np.maximum(plan.temperature_left, plan.temperature_right),
+         "steering_angle": plan.steering_angle,
+         "steering_rate": interval_rates(plan.steering_angle, plan.t),
+         "jerk": interval_rates(plan.a, plan.t)}, p)
     if problems:
         raise VerificationError("solver answer failed verification: " + "; ".join(problems))
 

@@ -9,7 +9,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from taxi_planner.apps.table2 import HEAT_LIMIT_HT  # noqa: E402
+from taxi_planner.apps.table2 import HEAT_LIMIT_HT, paper_setup  # noqa: E402
 from taxi_planner.params import Params  # noqa: E402
 from taxi_planner.plan import plan_route  # noqa: E402
 from taxi_planner.route.load import load_route  # noqa: E402
@@ -30,7 +30,7 @@ def reference_route():
     return load_route("reference")
 
 
-PAPER = Params().replace("planner", cornering_model="paper")
+PAPER = paper_setup(Params())  # the paper's problem (33), without the issue-7 limits
 
 
 def _plan(route, eps, heat):

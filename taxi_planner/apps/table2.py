@@ -23,9 +23,17 @@ SETUPS = (
 )
 
 
+def paper_setup(params: Params) -> Params:
+    """The paper's problem (33): zero sideslip, and none of the flyability limits it does not
+    have (temperature (13), steering angle and rate, jerk)."""
+    return params.replace("planner", cornering_model="paper", thermal_limit="none",
+                          jerk_max=None).replace("aircraft", steering_angle_max=None,
+                                                 steering_rate_max=None)
+
+
 def table2(params: Params | None = None) -> list[dict]:
     """One row per setup with the planned time and fuel beside the paper's."""
-    params = (params or Params()).replace("planner", cornering_model="paper", power_model="line")
+    params = paper_setup(params or Params()).replace("planner", power_model="line")
     route = load_route("reference")
     rows = []
     for name, eps, heat, (paper_t, paper_f) in SETUPS:

@@ -182,6 +182,29 @@ def steering_angle(nose_force: np.ndarray, curvature: np.ndarray, slip: Sideslip
     return delta
 
 
+def steering_slopes(nose_force: np.ndarray, curvature: np.ndarray, slip: Sideslip,
+                    ac: Aircraft):
+    """The steering angle of eq. (4) linearised at (F_yf, beta, beta'):
+    delta ~ delta0 + d_force (F_yf - F0) + d_beta (beta - beta0) + d_dbeta (beta' - beta0').
+
+    Returns (delta0 [rad], d_force [rad/N], d_beta [1], d_dbeta [m]). The implicit relation
+    delta - F_yf / (c_f cos delta) = phi(beta, beta') is differentiated exactly; phi by
+    central differences.
+    """
+    delta = steering_angle(nose_force, curvature, slip, ac)
+    cf = ac.nose_cornering_stiffness
+    # d/d delta of [delta - F / (c_f cos delta)]
+    slope = 1 - nose_force * np.sin(delta) / (cf * np.cos(delta) ** 2)
+    h = 1e-6
+
+    def phi(beta, dbeta):
+        return nose_kinematic_angle(curvature, Sideslip(beta, dbeta, slip.ddbeta), ac)
+
+    d_phi_beta = (phi(slip.beta + h, slip.dbeta) - phi(slip.beta - h, slip.dbeta)) / (2 * h)
+    d_phi_dbeta = (phi(slip.beta, slip.dbeta + h) - phi(slip.beta, slip.dbeta - h)) / (2 * h)
+    return (delta, 1 / (cf * np.cos(delta) * slope), d_phi_beta / slope, d_phi_dbeta / slope)
+
+
 def motor_power(torque: np.ndarray, v: np.ndarray, ac: Aircraft) -> np.ndarray:
     """Mechanical motor power T omega in W with omega = v / R_R, eq. (26)."""
     return torque * v / ac.wheel_radius
@@ -217,23 +240,44 @@ def interval_times(s: np.ndarray, v: np.ndarray) -> np.ndarray:
     return 2.0 * np.diff(s) / (v[:-1] + v[1:])
 
 
+def interval_time_tangent(s: np.ndarray, b_hat: np.ndarray):
+    """Tangent of the interval time dt(b_i, b_i+1) = 2 ds / (sqrt b_i + sqrt b_i+1) at b_hat:
+    dt ~ dt0 + g_lo (b_i - b_hat_i) + g_hi (b_i+1 - b_hat_i+1), in s and s/(m^2/s^2).
+
+    dt is convex in b, so the tangent lies below it: a rate bound |dx| <= r_max * tangent is
+    a conservative convex restriction of |dx| <= r_max * dt, exact at b_hat.
+    """
+    root = np.sqrt(np.maximum(b_hat, 1e-8))
+    dt0 = interval_times(s, root)
+    common = -dt0 / (root[:-1] + root[1:])
+    return dt0, common / (2 * root[:-1]), common / (2 * root[1:])
+
+
 def heat_integral(torque: np.ndarray, dt: np.ndarray) -> float:
     """Heating energy integral of T^2 dt in N^2 m^2 s, eq. (29), trapezoidal in time."""
     t2 = torque * torque
     return float(np.sum(dt * 0.5 * (t2[:-1] + t2[1:])))
 
 
+def cooling_factors(dt: np.ndarray, motor: Motor):
+    """Per interval of eq. (13) solved with constant heating: (decay, gain) with
+    theta_k+1 - theta_amb = decay (theta_k - theta_amb) + k_h gain (dt mean T^2), where
+    decay = exp(-k_c dt) and gain = (1 - decay) / (k_c dt) (1 without cooling)."""
+    x = motor.cooling_coefficient * dt
+    decay = np.exp(-x)
+    gain = np.where(x > 1e-12, -np.expm1(-x) / np.maximum(x, 1e-300), 1.0)
+    return decay, gain
+
+
 def temperature(torque: np.ndarray, dt: np.ndarray, motor: Motor) -> np.ndarray:
     """Critical-point temperature in degC along the plan: eq. (13) solved exactly per
-    interval with the interval's mean T^2, starting from ambient."""
-    q = 0.5 * (torque[:-1] ** 2 + torque[1:] ** 2)
-    decay = np.exp(-motor.cooling_coefficient * dt)
-    gain = np.where(motor.cooling_coefficient > 0,
-                    (1 - decay) / np.maximum(motor.cooling_coefficient, 1e-300), dt)
+    interval with the interval's mean T^2, starting from motor.start_temperature."""
+    heat = dt * 0.5 * (torque[:-1] ** 2 + torque[1:] ** 2)  # N^2 m^2 s per interval
+    decay, gain = cooling_factors(dt, motor)
+    amb = motor.ambient_temperature
     theta = np.empty(torque.size)
-    theta[0] = motor.ambient_temperature
+    theta[0] = motor.start_temperature
     for i in range(dt.size):
-        theta[i + 1] = (motor.ambient_temperature
-                        + (theta[i] - motor.ambient_temperature) * decay[i]
-                        + motor.heat_coefficient * q[i] * gain[i])
+        rise = motor.heat_coefficient * gain[i] * heat[i]
+        theta[i + 1] = amb + (theta[i] - amb) * decay[i] + rise
     return theta

@@ -31,6 +31,26 @@ BETA_TRUST = 0.2  # rad, trust region of a free sideslip around its linearisatio
 BETA_SMOOTHING = 1e-2  # weight of the total variation of beta' (m) in the scaled objective
 EFFORT_SMOOTHING = 1e-4  # weight of the total variation of F_yf and T_r - T_l (scaled)
 SOLVER_OPTS = dict(tol_gap_abs=1e-6, tol_gap_rel=1e-6, tol_feas=1e-7)
+LIMIT_WEIGHT = 100.0  # exact L1 penalty per unit of slack on the issue-7 limits (scaled)
+
+
+@dataclass(frozen=True)
+class LimitRows:
+    """The flyability limits, linearised at the previous iterate (plan.solve_sequential).
+
+    thermal: (decay, gain) per interval of eq. (13) at the previous interval times
+      (model.cooling_factors), or None for no temperature limit.
+    dt_tangent: (dt0, g_lo, g_hi, b_hat), the tangent of the interval times at b_hat
+      (model.interval_time_tangent); needed by the rate limits.
+    steering: (delta0, d_force, d_beta, d_dbeta, force0, beta0, dbeta0), eq. (4) linearised
+      (model.steering_slopes), or None without steering limits.
+    Every limit is elastic with its own slack at LIMIT_WEIGHT: each solve is feasible, and a
+    plan is accepted only with zero slack; the slack says where a limit cannot be met.
+    """
+
+    thermal: tuple | None = None
+    dt_tangent: tuple | None = None
+    steering: tuple | None = None
 
 
 @dataclass(frozen=True)
@@ -51,6 +71,7 @@ class Solution:
     setup_time: float  # s, building and compiling the problem
     slack: np.ndarray | None = None  # elastic mode: bound violation per point (of T_max, F_max)
     beta: np.ndarray | None = None  # rad, the free sideslip where the effort map has one
+    limit_slack: dict | None = None  # name -> slack per point / interval of LimitRows' limits
 
 
 def _rotated_soc(x: cp.Expression, y: cp.Expression, *z: cp.Expression) -> cp.Constraint:
@@ -73,7 +94,7 @@ def power_tangent(b_hat: np.ndarray, wheel_factor: np.ndarray, params: Params):
 def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
           heat_limit: float | None, tangent_at: np.ndarray | None = None,
           elastic: float | None = None, beta_hat: np.ndarray | None = None,
-          beta_trust: float = BETA_TRUST) -> Solution:
+          beta_trust: float = BETA_TRUST, limits: LimitRows | None = None) -> Solution:
     """Solve eq. (33) on the grid with objective eps*C_T + (1-eps)*C_F.
 
     tangent_at: None applies the paper's power line (28); an array of b (m^2/s^2) per node
@@ -85,6 +106,7 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     beta_hat: with an effort map that has a free sideslip, the sideslip it was linearised at;
     beta is then a variable within beta_trust of it (and |beta| <= BETA_MAX), with
     beta' = derivative_matrix(s) beta.
+    limits: the temperature (13), steering (4) and jerk limits, see LimitRows.
     """
     t0 = time.perf_counter()
     ac, mo, apu, pl = params.aircraft, params.motor, params.apu, params.planner
@@ -148,8 +170,8 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     else:
         # eq. (12) with the wheel speeds (1 -/+ a kappa) v / R_R, as tangents at tangent_at
         for tt, factor in zip((tl, tr), wheel_speed_factors(grid.curvature, ac)):
-            t0, k = power_tangent(tangent_at, factor, params)
-            cons.append(cp.abs(tt) <= (t0 - cp.multiply(k, b - tangent_at)) / t_ref + sigma)
+            top, k = power_tangent(tangent_at, factor, params)
+            cons.append(cp.abs(tt) <= (top - cp.multiply(k, b - tangent_at)) / t_ref + sigma)
 
     travel_time = 2 * (ds @ d) / v_ref  # eq. (30)
     fuel_terms = epsilon < 1
@@ -160,17 +182,58 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
         w = trapezoid_weights(grid.s)
         # eq. (32): c_1 / R_R * integral of (T_l^+ + T_r^+) ds
         drive_fuel = apu.fuel_per_watt * t_ref / ac.wheel_radius * (w @ (pos_l + pos_r))
-    heat_vars = None
-    if heat_limit is not None:
-        # eq. (29) discretised like the time: per interval dt * mean(T^2)
-        # = ds (T_i^2 + T_i+1^2) / (sqrt b_i + sqrt b_i+1); g * (c_i + c_i+1) >= T_i^2 + T_i+1^2
-        heat_vars = []
-        heat_scale = t_ref**2 / v_ref
+    limits = limits or LimitRows()
+    heat_vars, heat_scale = None, t_ref**2 / v_ref
+    if heat_limit is not None or limits.thermal is not None:
+        # the heat of each interval, dt * mean(T^2) = ds (T_i^2 + T_i+1^2) / (sqrt b_i +
+        # sqrt b_i+1), is heat_scale * ds * g with g * (c_i + c_i+1) >= T_i^2 + T_i+1^2
+        heat = []
         for tt in (tl, tr):
             g = cp.Variable(n - 1)
             cons.append(_rotated_soc(g, c[:-1] + c[1:], tt[:-1], tt[1:]))
-            heat_vars.append(heat_scale * (ds @ g))
-            cons.append((heat_scale / heat_limit) * (ds @ g) <= 1)  # row scaled to order 1
+            heat.append(g)
+    if heat_limit is not None:
+        # eq. (29): the sum of the interval heats, row scaled to order 1
+        heat_vars = [heat_scale * (ds @ g) for g in heat]
+        cons += [(heat_scale / heat_limit) * (ds @ g) <= 1 for g in heat]
+    slack_vars: dict[str, cp.Variable] = {}
+
+    def slack(name: str, size: int) -> cp.Variable:
+        slack_vars[name] = cp.Variable(size, nonneg=True, name=f"slack_{name}")
+        return slack_vars[name]
+
+    if limits.thermal is not None:
+        # eq. (13) per interval, theta in units of (theta_max - theta_amb) above ambient:
+        # theta_k+1 >= decay theta_k + k_h gain heat_k. Exact where it is tight, and theta is
+        # only bounded from above, so any feasible theta bounds the true temperature.
+        decay, gain = limits.thermal
+        span = mo.temperature_max - mo.ambient_temperature
+        rise = slack("temperature", n)
+        for g in heat:
+            theta = cp.Variable(n)
+            cons += [theta[0] == (mo.start_temperature - mo.ambient_temperature) / span,
+                     theta[1:] >= cp.multiply(decay, theta[:-1])
+                     + cp.multiply(mo.heat_coefficient * heat_scale / span * gain * ds, g),
+                     theta <= 1 + rise]
+    if limits.dt_tangent is not None:
+        dt0, g_lo, g_hi, b_hat = limits.dt_tangent
+        # the tangent of the interval times, as a fraction of dt0 (a lower bound, so every
+        # rate bound below is conservative)
+        dt_rel = 1 + (cp.multiply(g_lo / dt0, b[:-1] - b_hat[:-1])
+                      + cp.multiply(g_hi / dt0, b[1:] - b_hat[1:]))
+        if pl.jerk_max is not None:  # |a_i+1 - a_i| <= j_max dt
+            cons.append(cp.abs(cp.diff(a)) / (pl.jerk_max * dt0) <= dt_rel + slack("jerk", n - 1))
+    if limits.steering is not None:
+        delta0, d_force, d_beta, d_dbeta, force0, beta0, dbeta0 = limits.steering
+        delta = delta0 + cp.multiply(d_force, f_ref * f - force0)  # eq. (4) linearised
+        if free:
+            delta = (delta + cp.multiply(d_beta, beta - beta0)
+                     + cp.multiply(d_dbeta, dbeta - dbeta0))
+        if ac.steering_angle_max is not None:
+            cons.append(cp.abs(delta) / ac.steering_angle_max <= 1 + slack("steering_angle", n))
+        if ac.steering_rate_max is not None:
+            cons.append(cp.abs(cp.diff(delta)) / (ac.steering_rate_max * dt0)
+                        <= dt_rel + slack("steering_rate", n - 1))
     fuel = apu.idle_fuel_flow * travel_time + drive_fuel  # eq. (32)
     objective = epsilon * travel_time + (1 - epsilon) * fuel  # eq. (33)
     t_nominal = float(grid.s[-1] / v_ref)  # objective scale: the cost of a plan at v_ref
@@ -179,6 +242,7 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     # linear cost does not see; a tiny total-variation term on a picks the smooth optimum.
     smoothing = SMOOTHING * cp.norm1(cp.diff(a))
     penalty = elastic * cp.sum(sigma) if elastic is not None else 0.0
+    penalty = penalty + LIMIT_WEIGHT * sum(cp.sum(v) for v in slack_vars.values())
     if free:  # central differences leave an odd-even mode in beta; with beta free, how the
         # lateral force and yaw moment are shared is degenerate: tiny variation terms pick
         # the smooth optimum
@@ -207,4 +271,5 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
         travel_time=float(travel_time.value), drive_fuel=float(drive_fuel.value), heat=heat,
         solve_time=float(stats.solve_time or 0.0), setup_time=setup,
         slack=None if elastic is None else np.maximum(sigma.value, 0.0),
-        beta=beta.value if free else None)
+        beta=beta.value if free else None,
+        limit_slack={k: np.maximum(v.value, 0.0) for k, v in slack_vars.items()})

@@ -9,7 +9,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model.vehicle import EffortMap, heat_integral, interval_times, power_torque_limit
+from ..model.flyability import interval_rates
+from ..model.vehicle import (
+    EffortMap,
+    Sideslip,
+    heat_integral,
+    interval_times,
+    power_torque_limit,
+    steering_angle,
+    temperature,
+)
 from ..params import Params
 from ..route.geometry import Grid
 from .cvxpy_backend import solve
@@ -113,3 +122,43 @@ def diagnose_slack(grid: Grid, effort: EffortMap, params: Params, sol) -> str:
         need = (f"motor torque {torque / 1e3:.1f} kN m > its limit at {v:.1f} m/s")
     return (f"infeasible: {place} needs {need} at {v:.1f} m/s with the sideslip model "
             f"(no self-consistent sideslip within the limits)")
+
+
+def _place(grid: Grid, i: int) -> str:
+    kappa = grid.curvature[i]
+    return (f"turn at s = {grid.s[i]:,.0f} m (R = {1 / abs(kappa):,.0f} m)" if kappa != 0
+            else f"straight at s = {grid.s[i]:,.0f} m")
+
+
+def diagnose_limits(grid: Grid, params: Params, sol, slip: Sideslip) -> str:
+    """Where the closest plan (the elastic optimum) still breaks a flyability limit: the
+    motor temperature (13), the steering angle or rate, or the jerk; and by how much."""
+    ac, mo, pl = params.aircraft, params.motor, params.planner
+    name, arr = max(sol.limit_slack.items(), key=lambda kv: float(kv[1].max(initial=0.0)))
+    v = np.sqrt(np.maximum(sol.b, 0.0))
+    dt = interval_times(grid.s, v)
+    t = np.concatenate([[0.0], np.cumsum(dt)])
+    if name == "temperature":
+        temps = {side: temperature(tq, dt, mo)
+                 for side, tq in (("left", sol.torque_l), ("right", sol.torque_r))}
+        side = max(temps, key=lambda k: temps[k].max())
+        over = np.flatnonzero(temps[side] > mo.temperature_max)
+        i = int(over[0]) if over.size else int(np.argmax(temps[side]))
+        return (f"infeasible: the motors cannot stay within motor.temperature_max = "
+                f"{mo.temperature_max:g} degC (eq. 13): the closest plan passes it at the "
+                f"{_place(grid, i)} and reaches {temps[side].max():.1f} degC ({side} motor) "
+                f"at s = {grid.s[int(np.argmax(temps[side]))]:,.0f} m")
+    i = int(np.argmax(arr))
+    delta = steering_angle(sol.nose_force, grid.curvature, slip, ac)
+    if name == "steering_angle":
+        return (f"infeasible: {_place(grid, i)} needs nose-wheel steering "
+                f"{np.rad2deg(abs(delta[i])):.0f} deg > aircraft.steering_angle_max = "
+                f"{np.rad2deg(ac.steering_angle_max):.0f} deg")
+    if name == "steering_rate":
+        rate = abs(interval_rates(delta, t)[i])
+        return (f"infeasible: {_place(grid, i)} needs steering rate {np.rad2deg(rate):.0f} "
+                f"deg/s > aircraft.steering_rate_max = {np.rad2deg(ac.steering_rate_max):.0f} "
+                f"deg/s at {v[i]:.1f} m/s")
+    jerk = abs(interval_rates(sol.a, t)[i])
+    return (f"infeasible: {_place(grid, i)} needs jerk {jerk:.2f} m/s^3 > planner.jerk_max = "
+            f"{pl.jerk_max:g} m/s^3")

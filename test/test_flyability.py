@@ -1,0 +1,144 @@
+"""Flyability limits (issue 7): motor temperature by eq. (13) with cooling, steering angle and
+rate by eq. (4), longitudinal jerk; reversals of the efforts."""
+
+import numpy as np
+import pytest
+from conftest import PAPER
+from scipy.integrate import solve_ivp
+
+from taxi_planner.errors import InfeasibleError
+from taxi_planner.model import vehicle as model
+from taxi_planner.model.flyability import interval_rates, reversals
+from taxi_planner.params import Params
+from taxi_planner.plan import plan_route
+from taxi_planner.route.load import RouteInput
+
+# the paper's cornering model keeps these tests fast; the limits are the same for both models
+LIMITED = Params().replace("planner", cornering_model="paper")
+
+
+def test_reversals_count_only_big_sign_flips():
+    bound = 10.0
+    assert reversals(np.array([0.0, 2, 0, 2, 0]), bound) == 3  # a zig-zag of 20 % steps
+    assert reversals(np.array([0.0, 0.5, 0, 0.5, 0]), bound) == 0  # 5 % steps do not count
+    assert reversals(np.linspace(0, 10, 11) ** 2, bound) == 0  # monotone
+    assert reversals(np.array([0.0, 5, 10, 5, 0]), bound) == 1  # one peak
+
+
+def test_temperature_recursion_matches_an_ode_solver():
+    """model.temperature solves eq. (13) exactly per interval with the interval's mean T^2;
+    an independent adaptive integration of the same heating agrees."""
+    mo = Params().motor
+    rng = np.random.default_rng(3)
+    torque = rng.uniform(-12000, 12000, 30)
+    dt = rng.uniform(0.5, 40.0, 29)
+    mo = Params().replace("motor", initial_temperature=40.0).motor
+    theta = model.temperature(torque, dt, mo)
+    t = np.concatenate([[0.0], np.cumsum(dt)])
+    q = 0.5 * (torque[:-1] ** 2 + torque[1:] ** 2)
+
+    def rhs(time, y):
+        k = min(np.searchsorted(t, time, side="right") - 1, q.size - 1)
+        return [mo.heat_coefficient * q[k] - mo.cooling_coefficient * (y[0]
+                                                                          - mo.ambient_temperature)]
+
+    ode = solve_ivp(rhs, (0, t[-1]), [40.0], t_eval=t, rtol=1e-10, atol=1e-10, max_step=0.25)
+    np.testing.assert_allclose(theta, ode.y[0], atol=1e-5)
+    assert theta[0] == 40.0
+
+
+@pytest.fixture(scope="module")
+def hot(reference_route):
+    """The reference route with a limit below the unconstrained plan's peak (63 degC)."""
+    free = plan_route(reference_route, LIMITED.replace("planner", thermal_limit="none"))
+    limited = plan_route(reference_route, LIMITED.replace("motor", temperature_max=50.0))
+    return free, limited
+
+
+def test_temperature_limit_holds_and_binds(hot):
+    free, limited = hot
+    peak_free = max(free.temperature_left.max(), free.temperature_right.max())
+    peak = max(limited.temperature_left.max(), limited.temperature_right.max())
+    assert peak_free > 55.0
+    assert peak <= 50.0 + 1e-3 * 35.0
+    assert peak == pytest.approx(50.0, abs=0.2)  # it binds
+    assert limited.summary["max_motor_temperature_c"]["right"] == pytest.approx(
+        limited.temperature_right.max())
+    # independent recomputation from the plan's own times and torques
+    dt = np.diff(limited.t)
+    again = model.temperature(limited.torque_right, dt, limited.params.motor)
+    np.testing.assert_allclose(again, limited.temperature_right, atol=1e-9)
+    # a cooler plan costs time
+    assert limited.summary["travel_time_s"] > free.summary["travel_time_s"]
+
+
+def test_motor_too_hot_is_diagnosed_where_and_how_hot():
+    """Rolling resistance alone holds a motor about 26 K above ambient; 25 degC cannot be
+    kept."""
+    p = LIMITED.replace("motor", temperature_max=25.0)
+    with pytest.raises(InfeasibleError) as info:
+        plan_route(RouteInput(np.array([0.0, 3000.0]), np.zeros(2), "line"), p)
+    msg = str(info.value)
+    assert "motor.temperature_max = 25 degC" in msg
+    assert "s = " in msg and "degC" in msg.split("reaches")[1]
+
+
+def test_initial_temperature_above_the_limit_is_an_input_error():
+    from taxi_planner.errors import InputError
+    from taxi_planner.params import params_from_dict
+
+    with pytest.raises(InputError, match="initial_temperature"):
+        params_from_dict({"motor": {"initial_temperature": 160.0}})
+
+
+def _corner() -> RouteInput:
+    """A 90 deg junction: its fillet gets R of about 17 m within the 5 m deviation bound."""
+    return RouteInput(np.array([-300.0, 0.0, 0.0]), np.array([0.0, 0.0, 300.0]), "corner")
+
+
+@pytest.fixture(scope="module")
+def corner_plans():
+    """A 90 deg junction without the limits, and with a steering rate bound of 5 deg/s."""
+    off = Params().replace("planner", thermal_limit="none", jerk_max=None).replace(
+        "aircraft", steering_angle_max=None, steering_rate_max=None)
+    limited = Params().replace("aircraft", steering_rate_max=np.radians(5.0))
+    return plan_route(_corner(), off), plan_route(_corner(), limited)
+
+
+def test_steering_rate_holds_and_binds(corner_plans):
+    free, lim = corner_plans
+    rate_free = np.abs(interval_rates(free.steering_angle, free.t)).max()
+    rate = np.abs(interval_rates(lim.steering_angle, lim.t)).max()
+    assert rate_free > np.radians(10.0)
+    assert rate <= np.radians(5.0) * (1 + 1e-3)
+    assert rate == pytest.approx(np.radians(5.0), rel=1e-2)  # binds
+    assert lim.summary["max_steering_rate_deg_s"] == pytest.approx(np.rad2deg(rate))
+    # eq. (4) recomputed from the plan's arrays: the angle it reports is the one it limits
+    delta = model.steering_angle(lim.nose_gear_force, lim.grid.curvature, lim.slip,
+                                 lim.params.aircraft)
+    np.testing.assert_allclose(delta, lim.steering_angle, atol=1e-12)
+    assert lim.summary["travel_time_s"] > free.summary["travel_time_s"]
+
+
+def test_jerk_limit_holds_and_binds():
+    """Time-optimal on a straight is bang-bang: unlimited, the torque jumps from +T_max to
+    -T_max in one interval; with planner.jerk_max the acceleration ramps."""
+    route = RouteInput(np.array([0.0, 400.0]), np.zeros(2), "line")
+    grid = dict(epsilon=1.0, ds_straight=2.0, ds_curve=2.0)
+    free = plan_route(route, PAPER.replace("planner", **grid))
+    lim = plan_route(route, PAPER.replace("planner", jerk_max=0.5, **grid))
+    jerk_free = np.abs(interval_rates(free.a, free.t)).max()
+    jerk = np.abs(interval_rates(lim.a, lim.t)).max()
+    assert jerk_free > 0.6
+    assert jerk <= 0.5 * (1 + 1e-3)
+    assert jerk == pytest.approx(0.5, rel=1e-2)
+    assert lim.summary["max_jerk_mps3"] == pytest.approx(jerk)
+    assert lim.summary["travel_time_s"] > free.summary["travel_time_s"]
+
+
+def test_steering_angle_bound_is_diagnosed():
+    """The 17 m fillet needs about 40 deg of nose-wheel angle: 30 deg is too little."""
+    p = Params().replace("aircraft", steering_angle_max=np.radians(30.0))
+    with pytest.raises(InfeasibleError, match=r"turn at s = .* needs nose-wheel steering \d+ "
+                                              r"deg > aircraft.steering_angle_max = 30 deg"):
+        plan_route(_corner(), p)
