@@ -8,6 +8,8 @@ import pytest
 from conftest import SHARED, shared_file
 
 from taxi_planner.apps.cli import main
+from taxi_planner.model import vehicle as model
+from taxi_planner.model.flyability import interval_rates, reversals
 from taxi_planner.params import Params
 from taxi_planner.plan import plan_route, resample
 from taxi_planner.route.load import load_route
@@ -40,6 +42,33 @@ def test_every_shared_route_plans_optimal(plans, name):
     # corners of 90 deg and more are driven at 10 kt or less
     assert plan.v[np.abs(plan.grid.curvature) > 1 / 30].max() <= 5.14 + 1e-3
     assert np.abs(plan.sideslip).max() > 0.01  # the sideslip model does use sideslip
+
+
+@pytest.mark.parametrize("name", ROUTES)
+def test_every_shared_route_is_within_the_flyability_limits(plans, name):
+    """Recomputed from the plan's own arrays: motor temperature by the exact recursion of
+    eq. (13), steering angle by eq. (4), steering rate and jerk per interval."""
+    _, plan = plans[name]
+    p = plan.params
+    ac, mo = p.aircraft, p.motor
+    dt = np.diff(plan.t)
+    hottest = max(model.temperature(tq, dt, mo).max()
+                  for tq in (plan.torque_left, plan.torque_right))
+    assert hottest <= mo.temperature_max + 1e-3 * (mo.temperature_max - mo.ambient_temperature)
+    delta = model.steering_angle(plan.nose_gear_force, plan.grid.curvature, plan.slip, ac)
+    assert np.abs(delta).max() <= ac.steering_angle_max * (1 + 1e-3)
+    assert np.abs(interval_rates(delta, plan.t)).max() <= ac.steering_rate_max * (1 + 1e-3)
+    assert np.abs(interval_rates(plan.a, plan.t)).max() <= p.planner.jerk_max * (1 + 1e-3)
+
+
+@pytest.mark.xfail(strict=True, reason="issue 7 open: the nose-gear force and the differential "
+                   "torque still zig-zag in the tight fillets (README, Real airport routes)")
+@pytest.mark.parametrize("name", ROUTES)
+def test_efforts_do_not_zig_zag(plans, name):
+    _, plan = plans[name]
+    p = plan.params
+    assert reversals(plan.nose_gear_force, p.aircraft.nose_force_max) == 0
+    assert reversals(plan.torque_right - plan.torque_left, p.motor.torque_max) == 0
 
 
 @pytest.mark.parametrize("name", ROUTES)

@@ -93,7 +93,7 @@ class MockAircraft:
         self.dt = 1.0 / rate_hz
         self.projector = PathProjector(path)
         geo = path.sample(np.array([0.0]))
-        amb = params.motor.ambient_temperature
+        amb = params.motor.start_temperature  # the motors start at the plan's temperature
         self.state = State(x=float(geo["x"][0]), y=float(geo["y"][0]),
                            psi=float(geo["heading"][0]), vx=float(reference.v[0]),
                            theta_l=amb, theta_r=amb)
