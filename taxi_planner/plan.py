@@ -30,6 +30,7 @@ RESIDUAL_TOL = {"paper": 1e-6, "sideslip": 1e-4}  # of m g: eqs. (23)-(25), exac
 SEQ_MAX_ITER = 40
 RELAX_AFTER = 4  # from this iteration on, the linearisation point is under-relaxed
 RELAXATION = 0.5
+THERMAL_MARGIN = 0.1  # of the rise over ambient: the temperature rows enter this close
 STALL_AFTER = 8  # a converged iterate that still needs limit slack from here on is infeasible
 ELASTIC_WEIGHT = 100.0  # per unit of bound violation, in the scaled objective (about 1)
 SLACK_TOL = 1e-6  # a sideslip plan is accepted only with slack below this
@@ -117,7 +118,8 @@ def solve_sequential(grid: Grid, params: Params):
       the previous beta. These solves are elastic (bounds may be exceeded at an exact L1
       penalty), and a plan is accepted only with zero slack;
     - the temperature limit (13) with cooling factors from the previous interval times, the
-      steering angle (4) linearised at the previous nose force and sideslip, and the rate
+      steering angle (4) linearised at the previous nose force and sideslip (the temperature
+      rows from the first iterate within THERMAL_MARGIN of the limit on), and the rate
       limits (steering rate, jerk) against the tangent of the interval times at the previous
       speeds (LimitRows; all elastic, accepted only with zero slack).
     It stops when the objective changes by less than SEQ_TOL (relative), the slack is zero,
@@ -139,13 +141,17 @@ def solve_sequential(grid: Grid, params: Params):
     a_hat, b_lin = np.zeros(grid.n_points), initial_speeds(grid, params)
     force_hat = None
     sequential = sideslip or exact or _has_limits(params)
+    # the temperature rows enter once an iterate comes within THERMAL_MARGIN of the limit and
+    # stay: an inactive constraint does not change a convex optimum, and it costs solve time
+    thermal_on = False
     info = {"iterations": 1, "objective_change": 0.0, "sideslip_change_rad": 0.0}
     for iteration in range(1, SEQ_MAX_ITER + 1):
         effort = model.effort_map(grid.curvature, grid.curvature_rate, lin, params.aircraft,
                                   free_beta=sideslip, a_hat=a_hat, b_hat=b_lin)
         if force_hat is None:
             force_hat = effort.efforts(a_hat, b_lin, lin)[:, 2]
-        limits = limit_rows(grid, params, b_lin if b_hat is None else b_hat, force_hat, lin)
+        limits = limit_rows(grid, params, b_lin if b_hat is None else b_hat, force_hat, lin,
+                            thermal=thermal_on)
         new = solve(grid, effort, params, pl.epsilon, pl.heat_limit,
                     tangent_at=b_hat if exact else None, elastic=elastic,
                     beta_hat=lin.beta if sideslip else None, beta_trust=trust, limits=limits)
@@ -171,7 +177,12 @@ def solve_sequential(grid: Grid, params: Params):
             _limit_slack(sol) <= SLACK_TOL)
         consistent = (not sideslip or dynamics_error(grid, sol, slip, params)
                       <= RESIDUAL_TOL["sideslip"])
-        within = not limit_problems(exact_limits(grid, params, sol, slip), params)
+        exact_q = exact_limits(grid, params, sol, slip)
+        within = not limit_problems(exact_q, params)
+        mo = params.motor
+        thermal_on = thermal_on or (pl.thermal_limit == "temperature" and (
+            exact_q["temperature"].max() > mo.temperature_max - THERMAL_MARGIN * (
+                mo.temperature_max - mo.ambient_temperature)))
         settled = sol.status == "optimal" and no_slack and consistent and within
         if settled and change <= SEQ_TOL:
             break
@@ -201,18 +212,18 @@ def _limit_slack(sol) -> float:
 
 
 def limit_rows(grid: Grid, params: Params, b_hat: np.ndarray, force_hat: np.ndarray,
-               slip: model.Sideslip) -> LimitRows:
+               slip: model.Sideslip, thermal: bool = True) -> LimitRows:
     """The flyability limits linearised at speeds b_hat, nose force force_hat and sideslip
-    slip (the previous iterate)."""
+    slip (the previous iterate); the temperature rows only if thermal."""
     ac, pl = params.aircraft, params.planner
     tangent = model.interval_time_tangent(grid.s, b_hat) + (b_hat,)
-    thermal = (model.cooling_factors(tangent[0], params.motor)
-               if pl.thermal_limit == "temperature" else None)
+    thermal_rows = (model.cooling_factors(tangent[0], params.motor)
+                    if thermal and pl.thermal_limit == "temperature" else None)
     steering = None
     if ac.steering_angle_max is not None or ac.steering_rate_max is not None:
         steering = model.steering_slopes(force_hat, grid.curvature, slip, ac) + (
             force_hat, slip.beta, slip.dbeta)
-    return LimitRows(thermal=thermal, dt_tangent=tangent, steering=steering)
+    return LimitRows(thermal=thermal_rows, dt_tangent=tangent, steering=steering)
 
 
 def exact_limits(grid: Grid, params: Params, sol, slip: model.Sideslip) -> dict:
