@@ -30,12 +30,21 @@ SETUPS = (
 )
 
 
+def paper_setup(params: Params) -> Params:
+    """The paper's problem (33): zero sideslip, and none of the flyability limits it does not
+    have (temperature (13), steering angle and rate, jerk)."""
+    return params.replace("planner", cornering_model="paper", thermal_limit="none",
+                          jerk_max=None).replace("aircraft", steering_angle_max=None,
+                                                 steering_rate_max=None)
+
+
 def table2_params(params: Params | None = None, speed_limit: float = SPEED_LIMIT_STRAIGHT,
                   rolling_coefficient: float = ROLLING_COEFFICIENT) -> Params:
     """The Table II setup: the paper's zero-sideslip cornering and power line (28), the
     paper route's straight speed limit (m/s), the fitted rolling coefficient, and the line
     (28) as the secant from (b_P, T_max) to P_max at that speed (model notes 7)."""
-    params = (params or Params()).replace("aircraft", rolling_coefficient=rolling_coefficient)
+    params = paper_setup(params or Params()).replace("aircraft",
+                                                     rolling_coefficient=rolling_coefficient)
     ac, mo = params.aircraft, params.motor
     knee = (mo.power_max * ac.wheel_radius / mo.torque_max) ** 2
     top = mo.power_max * ac.wheel_radius / speed_limit
