@@ -238,7 +238,7 @@ def test_rejected_route_clears_the_latched_plan(ros):
     """Plan A, then B is rejected: a late joiner sees no setpoints, B's header and ERROR."""
     ros.route(line())
     ros.wait_state("planned")
-    b = ros.route(RouteInput(np.array([0.0, 100.0, 0.0]), np.array([0.0, 0.0, 1.0]), "b"))
+    b = ros.route(RouteInput(np.array([0.0, 500.0, 0.0]), np.array([0.0, 0.0, 1.0]), "b"))
     ros.spin_until(lambda: ros.states()[-1] == "rejected", what="B rejected")
     late = {"setpoints": [], "profile": [], "status": []}
     node = rclpy.create_node("late", context=ros.ctx)

@@ -217,7 +217,19 @@ def grid_nodes(s_table: np.ndarray, curved: np.ndarray, ds_straight: float,
         n = max(int(np.ceil((b - a) / step - 1e-9)), 1)
         pieces.append(np.linspace(a, b, n + 1)[:-1])
     pieces.append(s_table[-1:])
-    return np.concatenate(pieces)
+    return drop_close_nodes(np.concatenate(pieces))
+
+
+def drop_close_nodes(s: np.ndarray) -> np.ndarray:
+    """Nodes (m) without the interior ones closer than MIN_BREAK_GAP to the previous kept one
+    or to the end: a step of centimetres makes difference quotients and rate limits
+    ill-conditioned, and the curvature barely changes across it."""
+    keep = np.ones(s.size, dtype=bool)
+    last = s[0]
+    for i in range(1, s.size - 1):
+        keep[i] = s[i] - last >= MIN_BREAK_GAP and s[-1] - s[i] >= MIN_BREAK_GAP
+        last = s[i] if keep[i] else last
+    return s[keep]
 
 
 def piece_nodes(breaks: np.ndarray, kappa: np.ndarray, planner: Planner) -> np.ndarray:
@@ -228,11 +240,7 @@ def piece_nodes(breaks: np.ndarray, kappa: np.ndarray, planner: Planner) -> np.n
     ds_curve if it curves more than 1/curve_radius at either end, else at ds_straight; such a
     curved clothoid (curvature changing) gets at least MIN_CLOTHOID_INTERVALS.
     """
-    keep = np.ones(breaks.size, dtype=bool)
-    last = breaks[0]
-    for i in range(1, breaks.size - 1):
-        keep[i] = breaks[i] - last >= MIN_BREAK_GAP and breaks[-1] - breaks[i] >= MIN_BREAK_GAP
-        last = breaks[i] if keep[i] else last
+    keep = np.isin(breaks, drop_close_nodes(breaks))
     breaks, kappa = breaks[keep], kappa[keep]
     a, b = breaks[:-1], breaks[1:]
     curved = np.maximum(np.abs(kappa[:-1]), np.abs(kappa[1:])) > 1.0 / planner.curve_radius
