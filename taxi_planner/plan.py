@@ -14,8 +14,8 @@ import numpy as np
 
 from .errors import InfeasibleError, VerificationError
 from .model import vehicle as model
-from .model.flyability import interval_rates, reversals
-from .model.sideslip import initial_speeds, sideslip_from_solution, sideslip_from_speeds
+from .model.flyability import reversals, step_rates
+from .model.sideslip import initial_speeds, interval_sideslip, sideslip_from_speeds
 from .params import Params
 from .route.geometry import Grid
 from .route.load import RouteInput
@@ -39,7 +39,15 @@ LIMIT_TOL = 1e-3  # relative: temperature (of its rise), steering and jerk limit
 
 @dataclass
 class Plan:
-    """A verified plan. Arrays have one entry per grid point; SI units."""
+    """A verified plan; SI units. Every array has one entry per grid point.
+
+    The discretisation is staggered: t, v, the sideslip and the motor temperatures are node
+    values; the acceleration and the efforts (torques, nose-gear force, steering angle, main
+    gear forces, powers, fuel flow) are held over each interval, entry i from node i to node
+    i+1 (the last entry repeats the last interval's). A held torque is what a controller gets
+    as a setpoint (resample). steering_rate and the jerk are the steps between neighbouring
+    intervals over the time between their midpoints, at the interior nodes (0 at the ends).
+    """
 
     grid: Grid
     params: Params
@@ -48,7 +56,7 @@ class Plan:
     cornering_model: str
     t: np.ndarray  # s, arrival time
     v: np.ndarray  # m/s
-    a: np.ndarray  # m/s^2
+    a: np.ndarray  # m/s^2, held per interval
     torque_left: np.ndarray  # N m
     torque_right: np.ndarray  # N m
     nose_gear_force: np.ndarray  # N, F_yf
@@ -61,13 +69,13 @@ class Plan:
     fuel_flow: np.ndarray  # kg/s
     temperature_left: np.ndarray  # degC
     temperature_right: np.ndarray  # degC
-    slip: model.Sideslip  # the prescribed sideslip beta(s) this plan was solved for
+    sideslip: np.ndarray  # rad, beta per grid node
+    slip: model.Sideslip  # beta, beta', beta'' per interval that the efforts were solved for
     summary: dict = field(default_factory=dict)
 
-    @property
-    def sideslip(self) -> np.ndarray:
-        """beta in rad per grid point."""
-        return self.slip.beta
+    def held(self, key: str) -> np.ndarray:
+        """An interval quantity (a, torque_left, ...) with one entry per interval."""
+        return getattr(self, key)[:-1]
 
     def solution_dict(self) -> dict[str, list[float]]:
         keys = ["t", "v", "a", "torque_left", "torque_right", "nose_gear_force",
@@ -131,14 +139,18 @@ def solve_sequential(grid: Grid, params: Params):
     sideslip = pl.cornering_model == "sideslip"
     exact = pl.power_model == "exact"
     elastic = ELASTIC_WEIGHT if sideslip else None
-    if sideslip:
-        slip = sideslip_from_speeds(grid, initial_speeds(grid, params), params)
+    m = grid.n_points - 1
+    kappa, kappa_rate = model.interval_curvature(grid.s, grid.curvature)
+    b_lin = initial_speeds(grid, params)
+    if sideslip:  # the first design, at the nodes (trust region) and on the intervals
+        beta_lin = sideslip_from_speeds(grid, b_lin, params).beta
+        lin = sideslip_from_speeds(grid, b_lin, params, on_intervals=True)
     else:
-        slip = model.Sideslip.zero(grid.n_points)
-    lin = slip  # the sideslip the effort map is linearised at
+        beta_lin, lin = np.zeros(grid.n_points), model.Sideslip.zero(m)
+    slip = lin  # the sideslip the effort map is linearised at (lin) and of the solution
     trust = BETA_TRUST
     b_hat, sol, solve_time = None, None, 0.0
-    a_hat, b_lin = np.zeros(grid.n_points), initial_speeds(grid, params)
+    a_hat = np.zeros(m)
     force_hat = None
     sequential = sideslip or exact or _has_limits(params)
     # the temperature rows enter once an iterate comes within THERMAL_MARGIN of the limit and
@@ -146,15 +158,16 @@ def solve_sequential(grid: Grid, params: Params):
     thermal_on = False
     info = {"iterations": 1, "objective_change": 0.0, "sideslip_change_rad": 0.0}
     for iteration in range(1, SEQ_MAX_ITER + 1):
-        effort = model.effort_map(grid.curvature, grid.curvature_rate, lin, params.aircraft,
-                                  free_beta=sideslip, a_hat=a_hat, b_hat=b_lin)
+        b_mid = 0.5 * (b_lin[:-1] + b_lin[1:])
+        effort = model.effort_map(kappa, kappa_rate, lin, params.aircraft, free_beta=sideslip,
+                                  a_hat=a_hat, b_hat=b_mid)
         if force_hat is None:
-            force_hat = effort.efforts(a_hat, b_lin, lin)[:, 2]
+            force_hat = effort.efforts(a_hat, b_mid, lin)[:, 2]
         limits = limit_rows(grid, params, b_lin if b_hat is None else b_hat, force_hat, lin,
                             thermal=thermal_on)
         new = solve(grid, effort, params, pl.epsilon, pl.heat_limit,
                     tangent_at=b_hat if exact else None, elastic=elastic,
-                    beta_hat=lin.beta if sideslip else None, beta_trust=trust, limits=limits)
+                    beta_hat=beta_lin if sideslip else None, beta_trust=trust, limits=limits)
         solve_time += new.solve_time
         if sideslip and new.status == "solver_error" and iteration < SEQ_MAX_ITER:
             trust *= 0.5  # a failed step: retry from the same point with a smaller step
@@ -166,8 +179,8 @@ def solve_sequential(grid: Grid, params: Params):
             new.objective)
         d_beta = 0.0
         if sideslip:
-            d_beta = float(np.max(np.abs(new.beta - lin.beta)))
-            slip = sideslip_from_solution(grid, new.beta)
+            d_beta = float(np.max(np.abs(new.beta - beta_lin)))
+            slip = interval_sideslip(grid.s, new.beta)
         sol = new
         info = {"iterations": iteration, "objective_change": float(change),
                 "sideslip_change_rad": d_beta}
@@ -196,7 +209,8 @@ def solve_sequential(grid: Grid, params: Params):
         w = 1.0 if iteration < RELAX_AFTER else RELAXATION
         a_hat, b_lin = w * sol.a + (1 - w) * a_hat, w * sol.b + (1 - w) * b_lin
         if sideslip:
-            lin = sideslip_from_solution(grid, w * sol.beta + (1 - w) * lin.beta)
+            beta_lin = w * sol.beta + (1 - w) * beta_lin
+            lin = interval_sideslip(grid.s, beta_lin)
     return dataclasses.replace(sol, solve_time=solve_time), slip, effort, info
 
 
@@ -213,31 +227,32 @@ def _limit_slack(sol) -> float:
 
 def limit_rows(grid: Grid, params: Params, b_hat: np.ndarray, force_hat: np.ndarray,
                slip: model.Sideslip, thermal: bool = True) -> LimitRows:
-    """The flyability limits linearised at speeds b_hat, nose force force_hat and sideslip
-    slip (the previous iterate); the temperature rows only if thermal."""
+    """The flyability limits linearised at node speeds b_hat, interval nose forces force_hat
+    and interval sideslip slip (the previous iterate); the temperature rows only if thermal."""
     ac, pl = params.aircraft, params.planner
     tangent = model.interval_time_tangent(grid.s, b_hat) + (b_hat,)
     thermal_rows = (model.cooling_factors(tangent[0], params.motor)
                     if thermal and pl.thermal_limit == "temperature" else None)
     steering = None
     if ac.steering_angle_max is not None or ac.steering_rate_max is not None:
-        steering = model.steering_slopes(force_hat, grid.curvature, slip, ac) + (
+        kappa = model.interval_curvature(grid.s, grid.curvature)[0]
+        steering = model.steering_slopes(force_hat, kappa, slip, ac) + (
             force_hat, slip.beta, slip.dbeta)
     return LimitRows(thermal=thermal_rows, dt_tangent=tangent, steering=steering)
 
 
 def exact_limits(grid: Grid, params: Params, sol, slip: model.Sideslip) -> dict:
     """The flyability quantities of a solution, recomputed with the exact equations: motor
-    temperatures by eq. (13) (degC), steering angle by eq. (4) (rad), steering rate (rad/s)
-    and jerk (m/s^3) per interval."""
+    temperatures by eq. (13) at the nodes (degC), steering angle by eq. (4) per interval
+    (rad), steering rate (rad/s) and jerk (m/s^3) between intervals (flyability.step_rates)."""
     v = np.sqrt(np.maximum(sol.b, 0.0))
     dt = model.interval_times(grid.s, v)
-    t = np.concatenate([[0.0], np.cumsum(dt)])
-    delta = model.steering_angle(sol.nose_force, grid.curvature, slip, params.aircraft)
+    kappa = model.interval_curvature(grid.s, grid.curvature)[0]
+    delta = model.steering_angle(sol.nose_force, kappa, slip, params.aircraft)
     return {"temperature": np.maximum(model.temperature(sol.torque_l, dt, params.motor),
                                       model.temperature(sol.torque_r, dt, params.motor)),
-            "steering_angle": delta, "steering_rate": interval_rates(delta, t),
-            "jerk": interval_rates(sol.a, t)}
+            "steering_angle": delta, "steering_rate": step_rates(delta, dt),
+            "jerk": step_rates(sol.a, dt)}
 
 
 def limit_problems(q: dict, params: Params) -> list[str]:
@@ -258,15 +273,32 @@ def limit_problems(q: dict, params: Params) -> list[str]:
     return out
 
 
-def dynamics_error(grid: Grid, sol, slip: model.Sideslip, params: Params) -> float:
-    """Largest residual of eqs. (23)-(25) with the exact model, as a fraction of m g (and of
-    m g b_f for the yaw equation)."""
+def interval_residuals(grid: Grid, a, b, torque_l, torque_r, nose_force,
+                       slip: model.Sideslip, params: Params) -> np.ndarray:
+    """Residuals of eqs. (23)-(25) at the interval midpoints for efforts and accelerations per
+    interval and node speeds b, as fractions of m g (and of m g b_f for the yaw equation)."""
     ac = params.aircraft
-    res = model.dynamics_residuals(sol.a, sol.b, sol.torque_l, sol.torque_r, sol.nose_force,
-                                   grid.curvature, grid.curvature_rate, slip, ac)
+    kappa, kappa_rate = model.interval_curvature(grid.s, grid.curvature)
+    res = model.dynamics_residuals(a, 0.5 * (b[:-1] + b[1:]), torque_l, torque_r, nose_force,
+                                   kappa, kappa_rate, slip, ac)
     weight = ac.mass * ac.gravity
-    return float(np.max(np.abs(res / np.array([weight, weight, weight * ac.nose_gear_x])
-                               [:, None])))
+    return res / np.array([weight, weight, weight * ac.nose_gear_x])[:, None]
+
+
+def dynamics_error(grid: Grid, sol, slip: model.Sideslip, params: Params) -> float:
+    """Largest residual of eqs. (23)-(25) with the exact model (interval_residuals)."""
+    return float(np.max(np.abs(interval_residuals(
+        grid, sol.a, sol.b, sol.torque_l, sol.torque_r, sol.nose_force, slip, params))))
+
+
+def _held(x: np.ndarray) -> np.ndarray:
+    """Interval values as one entry per grid point (the last repeats the last interval's)."""
+    return np.append(x, x[-1])
+
+
+def _node_rates(x: np.ndarray, dt: np.ndarray) -> np.ndarray:
+    """step_rates at the interior nodes, 0 at the first and last node."""
+    return np.concatenate([[0.0], step_rates(x, dt), [0.0]])
 
 
 def _post_process(grid: Grid, params: Params, slip: model.Sideslip, sol) -> Plan:
@@ -274,18 +306,23 @@ def _post_process(grid: Grid, params: Params, slip: model.Sideslip, sol) -> Plan
     v = np.sqrt(np.maximum(sol.b, 0.0))
     dt = model.interval_times(grid.s, v)
     t = np.concatenate([[0.0], np.cumsum(dt)])
-    f_l, f_r = model.main_gear_forces(grid.curvature, slip, ac)
-    delta = model.steering_angle(sol.nose_force, grid.curvature, slip, ac)
-    p_l, p_r = model.wheel_powers(sol.torque_l, sol.torque_r, v, grid.curvature, ac)
-    flow = model.fuel_flow(sol.torque_l, sol.torque_r, v, ac, apu)
+    kappa = model.interval_curvature(grid.s, grid.curvature)[0]
+    f_l, f_r = model.main_gear_forces(kappa, slip, ac)
+    delta = model.steering_angle(sol.nose_force, kappa, slip, ac)
+    # the powers of a held torque peak at one end of its interval (the larger |P|)
+    ends = [model.wheel_powers(sol.torque_l, sol.torque_r, vv, kk, ac)
+            for vv, kk in ((v[:-1], grid.curvature[:-1]), (v[1:], grid.curvature[1:]))]
+    p_l, p_r = (np.where(np.abs(e0) >= np.abs(e1), e0, e1) for e0, e1 in zip(*ends))
+    # the interval's mean fuel flow: eq. (14) at the mean speed ds / dt
+    flow = model.fuel_flow(sol.torque_l, sol.torque_r, grid.ds / dt, ac, apu)
     temp_l = model.temperature(sol.torque_l, dt, mo)
     temp_r = model.temperature(sol.torque_r, dt, mo)
     travel = float(t[-1])
     fuel_idle = apu.idle_fuel_flow * travel
-    # drive fuel exactly as eq. (32) discretises it: c_1 / R_R * trapezoid of T^+ over s
+    # drive fuel exactly as eq. (32) for held torques: c_1 / R_R * sum of T^+ ds
     tplus = np.maximum(sol.torque_l, 0) + np.maximum(sol.torque_r, 0)
-    fuel_drive = float(apu.fuel_per_watt / ac.wheel_radius * np.sum(
-        grid.ds * 0.5 * (tplus[:-1] + tplus[1:])))
+    fuel_drive = float(apu.fuel_per_watt / ac.wheel_radius * np.sum(grid.ds * tplus))
+    beta = sol.beta if sol.beta is not None else np.zeros(grid.n_points)
     summary = {
         "travel_time_s": travel, "fuel_kg": fuel_idle + fuel_drive, "fuel_idle_kg": fuel_idle,
         "fuel_drive_kg": fuel_drive,
@@ -295,8 +332,8 @@ def _post_process(grid: Grid, params: Params, slip: model.Sideslip, sol) -> Plan
         "max_speed_mps": float(v.max()),
         "max_motor_temperature_c": {"left": float(temp_l.max()), "right": float(temp_r.max())},
         "max_steering_angle_deg": float(np.rad2deg(np.abs(delta).max())),
-        "max_steering_rate_deg_s": float(np.rad2deg(np.abs(interval_rates(delta, t)).max())),
-        "max_jerk_mps3": float(np.abs(interval_rates(sol.a, t)).max()),
+        "max_steering_rate_deg_s": float(np.rad2deg(np.abs(_node_rates(delta, dt)).max())),
+        "max_jerk_mps3": float(np.abs(_node_rates(sol.a, dt)).max()),
         "reversals": {"nose_gear_force": reversals(sol.nose_force, ac.nose_force_max),
                       "differential_torque": reversals(sol.torque_r - sol.torque_l,
                                                        mo.torque_max)},
@@ -304,12 +341,13 @@ def _post_process(grid: Grid, params: Params, slip: model.Sideslip, sol) -> Plan
     }
     return Plan(
         grid=grid, params=params, epsilon=pl.epsilon, heat_limit=pl.heat_limit,
-        cornering_model=pl.cornering_model, t=t, v=v, a=sol.a, torque_left=sol.torque_l,
-        torque_right=sol.torque_r, nose_gear_force=sol.nose_force, main_gear_force_left=f_l,
-        main_gear_force_right=f_r, steering_angle=delta,
-        steering_rate=np.gradient(delta, t), power_left=p_l, power_right=p_r, fuel_flow=flow,
-        temperature_left=temp_l, temperature_right=temp_r, slip=slip,
-        summary=summary)
+        cornering_model=pl.cornering_model, t=t, v=v, a=_held(sol.a),
+        torque_left=_held(sol.torque_l), torque_right=_held(sol.torque_r),
+        nose_gear_force=_held(sol.nose_force), main_gear_force_left=_held(f_l),
+        main_gear_force_right=_held(f_r), steering_angle=_held(delta),
+        steering_rate=_node_rates(delta, dt), power_left=_held(p_l), power_right=_held(p_r),
+        fuel_flow=_held(flow), temperature_left=temp_l, temperature_right=temp_r,
+        sideslip=beta, slip=slip, summary=summary)
 
 
 def _close(a: float, b: float, rel: float = REL_TOL) -> bool:
@@ -332,23 +370,25 @@ def verify(plan: Plan, sol) -> None:
                 problems.append(f"heat {side} {mine:.4g} vs solver {solver_heat:.4g}")
             if mine > plan.heat_limit * (1 + 1e-3):
                 problems.append(f"heat {side} {mine:.4g} exceeds limit {plan.heat_limit:.4g}")
-    res = model.dynamics_residuals(plan.a, plan.v**2, plan.torque_left, plan.torque_right,
-                                   plan.nose_gear_force, g.curvature, g.curvature_rate,
-                                   plan.slip, ac)
-    weight = ac.mass * ac.gravity
-    scale = np.array([weight, weight, weight * ac.nose_gear_x])[:, None]
-    worst = np.abs(res / scale).max(axis=1)
+    tl, tr, a = plan.held("torque_left"), plan.held("torque_right"), plan.held("a")
+    # eqs. (23)-(25) at the interval midpoints, with the plan's own held efforts
+    res = interval_residuals(g, a, plan.v**2, tl, tr, plan.held("nose_gear_force"),
+                             plan.slip, p)
+    worst = np.abs(res).max(axis=1)
     for k, eq in enumerate((23, 24, 25)):
         if worst[k] > RESIDUAL_TOL[p.planner.cornering_model]:
             problems.append(f"eq. ({eq}) residual {worst[k]:.2e} of m g")
-    trap = np.diff(plan.v**2) - g.ds * (plan.a[:-1] + plan.a[1:])
-    if np.abs(trap).max() > 1e-6 * g.speed_limit.max() ** 2:
-        problems.append(f"eq. (18) residual {np.abs(trap).max():.2e} m^2/s^2")
-    tq = np.maximum(np.abs(plan.torque_left), np.abs(plan.torque_right))
-    line = mo.torque_max - mo.power_slope * (plan.v**2 - mo.power_knee)
+    # eq. (18): the held acceleration takes each interval from v_i to v_i+1
+    step = np.diff(plan.v**2) - 2 * g.ds * a
+    if np.abs(step).max() > 1e-6 * g.speed_limit.max() ** 2:
+        problems.append(f"eq. (18) residual {np.abs(step).max():.2e} m^2/s^2")
+    # bounds at both ends of every interval (a held torque meets both ends' speeds)
+    tq = np.maximum(np.abs(tl), np.abs(tr))
     if np.any(tq > mo.torque_max * (1 + BOUND_TOL)):
         problems.append("torque bound (11) violated")
-    if p.planner.power_model == "line" and np.any(tq > line + mo.torque_max * BOUND_TOL):
+    line = mo.torque_max - mo.power_slope * (plan.v**2 - mo.power_knee)
+    if p.planner.power_model == "line" and np.any(
+            tq > np.minimum(line[:-1], line[1:]) + mo.torque_max * BOUND_TOL):
         problems.append("power line (28) violated")
     if p.planner.power_model == "exact":
         power = np.maximum(np.abs(plan.power_left), np.abs(plan.power_right))
@@ -358,11 +398,12 @@ def verify(plan: Plan, sol) -> None:
         problems.append("nose-gear force bound violated")
     if np.any(plan.v > g.speed_limit * (1 + BOUND_TOL)):
         problems.append("speed limit (34) violated")
+    dt = np.diff(plan.t)
     problems += limit_problems(
         {"temperature": np.maximum(plan.temperature_left, plan.temperature_right),
          "steering_angle": plan.steering_angle,
-         "steering_rate": interval_rates(plan.steering_angle, plan.t),
-         "jerk": interval_rates(plan.a, plan.t)}, p)
+         "steering_rate": step_rates(plan.held("steering_angle"), dt),
+         "jerk": step_rates(a, dt)}, p)
     if problems:
         raise VerificationError("solver answer failed verification: " + "; ".join(problems))
 
@@ -371,7 +412,9 @@ def resample(plan: Plan, period: float) -> dict[str, np.ndarray]:
     """The plan at a fixed time step `period` (s), for setpoints.
 
     Within each interval the acceleration is constant (the same assumption as the time
-    formula), so s(t) and v(t) are exact; other quantities are interpolated in s.
+    formula), so s(t) and v(t) are exact; the efforts and the steering angle are held over
+    their interval, as planned (zero-order hold); the sideslip and the path are interpolated
+    in s.
     """
     if not period > 0:
         raise ValueError("period must be positive")
@@ -379,13 +422,14 @@ def resample(plan: Plan, period: float) -> dict[str, np.ndarray]:
     t_out = np.append(t_out, plan.t[-1]) if plan.t[-1] - t_out[-1] > 1e-9 else t_out
     k = np.clip(np.searchsorted(plan.t, t_out, side="right") - 1, 0, plan.t.size - 2)
     tau = t_out - plan.t[k]
-    acc = (plan.v[k + 1] ** 2 - plan.v[k] ** 2) / (2 * plan.grid.ds[k])
+    acc = plan.a[k]
     v = plan.v[k] + acc * tau
     s = np.minimum(plan.grid.s[k] + plan.v[k] * tau + 0.5 * acc * tau**2, plan.grid.s[-1])
     out = {"t": t_out, "s": s, "v": v, "a": acc}
-    for key in ("torque_left", "torque_right", "nose_gear_force", "steering_angle",
-                "steering_rate", "sideslip"):
-        out[key] = np.interp(s, plan.grid.s, getattr(plan, key))
+    for key in ("torque_left", "torque_right", "nose_gear_force", "steering_angle"):
+        out[key] = getattr(plan, key)[k]
+    out["steering_rate"] = np.interp(s, plan.grid.s, plan.steering_rate)
+    out["sideslip"] = np.interp(s, plan.grid.s, plan.sideslip)
     out["heading"] = np.interp(s, plan.grid.s, plan.grid.heading)
     out["x"] = np.interp(s, plan.grid.s, plan.grid.x)
     out["y"] = np.interp(s, plan.grid.s, plan.grid.y)

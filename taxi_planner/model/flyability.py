@@ -1,4 +1,4 @@
-"""How flyable a plan's signals are: reversals, interval rates (SI units).
+"""How flyable a plan's signals are: reversals, rates of held signals (SI units).
 
 A reversal is a sign flip of a signal's step where both steps exceed 10 % of the signal's
 bound: the zig-zag that no controller, nose-gear actuator or tyre can follow (issue 7).
@@ -19,6 +19,8 @@ def reversals(x: np.ndarray, bound: float) -> int:
     return int(np.sum(flip & big[:-1] & big[1:]))
 
 
-def interval_rates(x: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """d x / d t per interval between grid points: (x_i+1 - x_i) / (t_i+1 - t_i)."""
-    return np.diff(x) / np.diff(t)
+def step_rates(x: np.ndarray, dt: np.ndarray) -> np.ndarray:
+    """d x / d t of a signal held over the intervals (one value and one time dt per
+    interval), at the interior grid nodes: the step x_k+1 - x_k over the time between the
+    intervals' midpoints, (dt_k + dt_k+1) / 2."""
+    return np.diff(x) / (0.5 * (dt[:-1] + dt[1:]))

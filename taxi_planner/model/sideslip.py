@@ -19,8 +19,13 @@ from scipy.ndimage import gaussian_filter1d
 
 from ..params import Params
 from ..route.geometry import Grid
-from ..route.operators import derivative_matrix, second_derivative_matrix
-from .vehicle import Sideslip, power_torque_limit
+from ..route.operators import (
+    interval_derivative_matrix,
+    interval_mean_matrix,
+    interval_second_derivative_matrix,
+    midpoints,
+)
+from .vehicle import Sideslip, interval_curvature, power_torque_limit
 
 NOSE_SHARE = 0.9  # hold the nose gear at this fraction of its bound in steady turns
 STEP = 0.25  # m, integration step of the sideslip ODE
@@ -108,8 +113,10 @@ def _body_turn_rate(beta: float, alpha: float, bh: float, aw: float) -> float:
     return r
 
 
-def sideslip_from_speeds(grid: Grid, b: np.ndarray, params: Params) -> Sideslip:
-    """The model's beta(s), beta'(s), beta''(s) for speeds b (m^2/s^2) along the grid.
+def sideslip_from_speeds(grid: Grid, b: np.ndarray, params: Params,
+                         on_intervals: bool = False) -> Sideslip:
+    """The model's beta(s), beta'(s), beta''(s) for speeds b (m^2/s^2) at the grid nodes,
+    at the nodes or (on_intervals) at the interval midpoints, kappa' there the interval's.
 
     The main gear behaves like a trailer axle: for the slip alpha its share of the turn
     needs, eq. (5) fixes the body turn rate rho = kappa - beta' given beta, so beta obeys
@@ -143,11 +150,15 @@ def sideslip_from_speeds(grid: Grid, b: np.ndarray, params: Params) -> Sideslip:
     # yaw acceleration is J (rho' b + rho a) with rho = kappa - beta' (smooth: the trailer
     # lag). Differentiate rho itself, so that the effort map's kappa' - beta'' equals rho'.
     rho_rate = np.gradient(gaussian_filter1d(kappa - rate, RHO_SIGMA / STEP, mode="nearest"), s)
-    return Sideslip(np.interp(grid.s, s, beta), np.interp(grid.s, s, rate),
-                    grid.curvature_rate - np.interp(grid.s, s, rho_rate))
+    at, kappa_rate = grid.s, grid.curvature_rate
+    if on_intervals:
+        at, kappa_rate = midpoints(grid.s), interval_curvature(grid.s, grid.curvature)[1]
+    return Sideslip(np.interp(at, s, beta), np.interp(at, s, rate),
+                    kappa_rate - np.interp(at, s, rho_rate))
 
 
-def sideslip_from_solution(grid: Grid, beta: np.ndarray) -> Sideslip:
-    """beta from a solve with a free sideslip, with the solver's own derivative operators."""
-    return Sideslip(beta, derivative_matrix(grid.s) @ beta,
-                    second_derivative_matrix(grid.s) @ beta)
+def interval_sideslip(s: np.ndarray, beta: np.ndarray) -> Sideslip:
+    """beta, beta', beta'' on the intervals of the grid s from node values beta (rad), with
+    the solver's own operators (route.operators.interval_*)."""
+    return Sideslip(interval_mean_matrix(s) @ beta, interval_derivative_matrix(s) @ beta,
+                    interval_second_derivative_matrix(s) @ beta)

@@ -97,6 +97,12 @@ def _main_force_slopes(curvature, slip: Sideslip, ac: Aircraft):
     return d_beta, d_dbeta
 
 
+def interval_curvature(s: np.ndarray, curvature: np.ndarray):
+    """(kappa, kappa') per interval: the midpoint curvature and the interval's slope, exact
+    where the curvature is linear between grid nodes (the grid has a node at every break)."""
+    return 0.5 * (curvature[:-1] + curvature[1:]), np.diff(curvature) / np.diff(s)
+
+
 def effort_map(curvature: np.ndarray, curvature_rate: np.ndarray, slip: Sideslip,
                ac: Aircraft, free_beta: bool = False, a_hat: np.ndarray | None = None,
                b_hat: np.ndarray | None = None) -> EffortMap:
@@ -254,14 +260,14 @@ def interval_time_tangent(s: np.ndarray, b_hat: np.ndarray):
 
 
 def heat_integral(torque: np.ndarray, dt: np.ndarray) -> float:
-    """Heating energy integral of T^2 dt in N^2 m^2 s, eq. (29), trapezoidal in time."""
-    t2 = torque * torque
-    return float(np.sum(dt * 0.5 * (t2[:-1] + t2[1:])))
+    """Heating energy integral of T^2 dt in N^2 m^2 s, eq. (29), for torques held over the
+    intervals (one per interval)."""
+    return float(np.sum(dt * torque * torque))
 
 
 def cooling_factors(dt: np.ndarray, motor: Motor):
     """Per interval of eq. (13) solved with constant heating: (decay, gain) with
-    theta_k+1 - theta_amb = decay (theta_k - theta_amb) + k_h gain (dt mean T^2), where
+    theta_k+1 - theta_amb = decay (theta_k - theta_amb) + k_h gain (dt T^2), where
     decay = exp(-k_c dt) and gain = (1 - decay) / (k_c dt) (1 without cooling)."""
     x = motor.cooling_coefficient * dt
     decay = np.exp(-x)
@@ -270,12 +276,12 @@ def cooling_factors(dt: np.ndarray, motor: Motor):
 
 
 def temperature(torque: np.ndarray, dt: np.ndarray, motor: Motor) -> np.ndarray:
-    """Critical-point temperature in degC along the plan: eq. (13) solved exactly per
-    interval with the interval's mean T^2, starting from motor.start_temperature."""
-    heat = dt * 0.5 * (torque[:-1] ** 2 + torque[1:] ** 2)  # N^2 m^2 s per interval
+    """Critical-point temperature in degC at the grid nodes: eq. (13) solved exactly per
+    interval for the torque held over it (one per interval), from motor.start_temperature."""
+    heat = dt * torque * torque  # N^2 m^2 s per interval
     decay, gain = cooling_factors(dt, motor)
     amb = motor.ambient_temperature
-    theta = np.empty(torque.size)
+    theta = np.empty(dt.size + 1)
     theta[0] = motor.start_temperature
     for i in range(dt.size):
         rise = motor.heat_coefficient * gain[i] * heat[i]

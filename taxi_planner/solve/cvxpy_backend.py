@@ -1,8 +1,13 @@
 """The convex optimal path-following problem, eq. (33), solved with cvxpy and Clarabel.
 
-Discretisation (model notes 5): trapezoidal collocation with the dynamics at grid nodes,
-b[i+1] - b[i] = ds[i] (a[i] + a[i+1]), and the travel time
-T = sum 2 ds / (sqrt b[i] + sqrt b[i+1]), exact for constant acceleration per interval.
+Discretisation (model notes 5), staggered: b = v^2 (and a free sideslip beta) at the grid
+nodes; the efforts (T_l, T_r, F_yf) are held over each interval, with the interval's exact
+acceleration a = (b[i+1] - b[i]) / (2 ds[i]) (eq. 18 for constant a), b at the midpoint the
+mean of the ends, and beta, beta' and beta'' at the midpoint from the nodes. The travel time
+T = sum 2 ds / (sqrt b[i] + sqrt b[i+1]) is exact for that constant acceleration. A one-step
+scheme has no parasitic mode: every node pattern of b and beta is seen by the efforts
+(trapezoidal collocation with a at the nodes left an odd-even mode in a, and central
+differences one in beta', on which the corner efforts zig-zagged; README, issue 7).
 Every variable is scaled to order 1 (model notes 6): b by v_ref^2, torques by T_max,
 the nose force by F_yf,max, sqrt(b) by v_ref.
 """
@@ -19,17 +24,18 @@ import numpy as np
 from ..model.vehicle import EffortMap, wheel_speed_factors
 from ..params import Params
 from ..route.geometry import Grid
-from ..route.operators import derivative_matrix, second_derivative_matrix, trapezoid_weights
+from ..route.operators import (
+    interval_derivative_matrix,
+    interval_mean_matrix,
+    interval_second_derivative_matrix,
+)
 
 VERBOSE = False
 # Clarabel's 1e-8 defaults sit at the edge of double precision for this problem: the
 # residuals reach 1e-11, then the duality gap stalls between 1e-8 and 1e-6 on round-off.
 # A 1e-6 relative gap is met reliably; every answer is verified independently anyway.
-SMOOTHING = 1e-5  # weight of the total variation of a (s^2/m) in the scaled objective
 BETA_MAX = 0.8  # rad, physical bound on a free sideslip
 BETA_TRUST = 0.2  # rad, trust region of a free sideslip around its linearisation point
-BETA_SMOOTHING = 1e-2  # weight of the total variation of beta' (m) in the scaled objective
-EFFORT_SMOOTHING = 1e-4  # weight of the total variation of F_yf and T_r - T_l (scaled)
 SOLVER_OPTS = dict(tol_gap_abs=1e-6, tol_gap_rel=1e-6, tol_feas=1e-7)
 LIMIT_WEIGHT = 100.0  # exact L1 penalty per unit of slack on the issue-7 limits (scaled)
 
@@ -55,12 +61,13 @@ class LimitRows:
 
 @dataclass(frozen=True)
 class Solution:
-    """Raw optimiser output in SI units, one entry per grid point."""
+    """Raw optimiser output in SI units: b and beta per grid node, a and the efforts per
+    interval (held from node i to node i+1), the slacks per interval or node as their rows."""
 
     status: str
     objective: float  # eps * time + (1 - eps) * fuel, in s and kg as eq. (33) mixes them
     b: np.ndarray  # m^2/s^2
-    a: np.ndarray  # m/s^2
+    a: np.ndarray  # m/s^2, per interval
     torque_l: np.ndarray  # N m
     torque_r: np.ndarray  # N m
     nose_force: np.ndarray  # N
@@ -97,15 +104,18 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
           beta_trust: float = BETA_TRUST, limits: LimitRows | None = None) -> Solution:
     """Solve eq. (33) on the grid with objective eps*C_T + (1-eps)*C_F.
 
+    effort: the effort map at the interval midpoints (model.interval_effort_map), one row per
+    interval.
+
     tangent_at: None applies the paper's power line (28); an array of b (m^2/s^2) per node
     applies the tangent of the exact power limit (12) there instead, for each wheel.
-    elastic: if given, every effort bound may be exceeded by a slack sigma >= 0 per point
+    elastic: if given, every effort bound may be exceeded by a slack sigma >= 0 per interval
     (in units of T_max and F_yf,max) at a cost of `elastic` per unit in the scaled objective
     (an exact L1 penalty: zero slack whenever the hard problem is feasible and the weight is
     large enough). The solution's `slack` reports it.
     beta_hat: with an effort map that has a free sideslip, the sideslip it was linearised at;
     beta is then a variable within beta_trust of it (and |beta| <= BETA_MAX), with
-    beta' = derivative_matrix(s) beta.
+    beta' = interval_derivative_matrix(s) beta on the intervals.
     limits: the temperature (13), steering (4) and jerk limits, see LimitRows.
     """
     t0 = time.perf_counter()
@@ -118,39 +128,41 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
                         (np.nan, np.nan), 0.0, time.perf_counter() - t0)
     v_ref = float(np.max(grid.speed_limit))
     b_ref, t_ref, f_ref = v_ref**2, mo.torque_max, ac.nose_force_max
+    m = n - 1  # intervals: the efforts are held over each
 
-    bt = cp.Variable(n, name="b")  # b / v_ref^2
-    a = cp.Variable(n, name="a")  # m/s^2
-    tl, tr = cp.Variable(n, name="T_l"), cp.Variable(n, name="T_r")  # T / T_max
-    f = cp.Variable(n, name="F_yf")  # F_yf / F_yf,max
+    bt = cp.Variable(n, name="b")  # b / v_ref^2 at the nodes
+    tl, tr = cp.Variable(m, name="T_l"), cp.Variable(m, name="T_r")  # T / T_max
+    f = cp.Variable(m, name="F_yf")  # F_yf / F_yf,max
     c = cp.Variable(n, name="sqrt_b")  # c <= sqrt(b) / v_ref
-    d = cp.Variable(n - 1, name="inv_speed")  # d >= v_ref / (sqrt b_i + sqrt b_i+1)
+    d = cp.Variable(m, name="inv_speed")  # d >= v_ref / (sqrt b_i + sqrt b_i+1)
     b = b_ref * bt
-    sigma = cp.Variable(n, nonneg=True, name="slack") if elastic is not None else 0.0
+    # eq. (18) per interval, exactly: constant a over the interval, b_mid the ends' mean
+    a = cp.multiply(b_ref / (2 * ds), bt[1:] - bt[:-1])
+    b_mid = 0.5 * (b[:-1] + b[1:])
+    sigma = cp.Variable(m, nonneg=True, name="slack") if elastic is not None else 0.0
 
     free = effort.D_beta is not None
     if free:
-        beta = cp.Variable(n, name="beta")
-        dbeta = derivative_matrix(grid.s) @ beta
-        ddbeta = second_derivative_matrix(grid.s) @ beta
+        beta = cp.Variable(n, name="beta")  # at the nodes
+        beta_mid = interval_mean_matrix(grid.s) @ beta
+        dbeta = interval_derivative_matrix(grid.s) @ beta
+        ddbeta = interval_second_derivative_matrix(grid.s) @ beta
 
     def affine(col: int) -> cp.Expression:
-        out = (cp.multiply(effort.A[:, col], a) + cp.multiply(effort.B[:, col], b)
+        out = (cp.multiply(effort.A[:, col], a) + cp.multiply(effort.B[:, col], b_mid)
                + effort.C[:, col])
         if free:
-            out = (out + cp.multiply(effort.D_beta[:, col], beta)
+            out = (out + cp.multiply(effort.D_beta[:, col], beta_mid)
                    + cp.multiply(effort.D_dbeta[:, col], dbeta)
                    + cp.multiply(effort.D_ddbeta[:, col], ddbeta))
         return out
 
     cons = [
-        # eqs. (23)-(25) through the effort map, each row scaled by its effort's bound
+        # eqs. (23)-(25) through the effort map at the interval midpoints, each row scaled by
+        # its effort's bound
         tl == affine(0) / t_ref,
         tr == affine(1) / t_ref,
         f == affine(2) / f_ref,
-        # eq. (18), trapezoidal: b[i+1] - b[i] = ds (a[i] + a[i+1]), row scaled by 1/sqrt(ds)
-        cp.multiply(b_ref / np.sqrt(ds), bt[1:] - bt[:-1])
-        == cp.multiply(np.sqrt(ds), a[1:] + a[:-1]),
         # eq. (34) speed limits and the boundary speeds
         bt <= grid.speed_limit**2 / b_ref,
         bt[0] == pl.start_speed**2 / b_ref,
@@ -159,38 +171,41 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
         cp.abs(tl) <= 1 + sigma, cp.abs(tr) <= 1 + sigma, cp.abs(f) <= 1 + sigma,
         # eq. (30) epigraphs: c^2 <= b, d (c_i + c_i+1) >= 1
         _rotated_soc(bt, np.ones(n), c),
-        _rotated_soc(d, c[:-1] + c[1:], np.ones(n - 1)),
+        _rotated_soc(d, c[:-1] + c[1:], np.ones(m)),
     ]
     if free:
         cons += [cp.abs(beta) <= BETA_MAX, cp.abs(beta - beta_hat) <= beta_trust]
+    # the power limit holds at both ends' speeds of each interval: for a torque held over the
+    # interval that is the whole interval (the speed is monotone in it)
     if tangent_at is None:
         # eq. (28) power line, applied to driving and braking as in (33)
         power_line = 1 - mo.power_slope * (b - mo.power_knee) / t_ref
-        cons += [cp.abs(tl) <= power_line + sigma, cp.abs(tr) <= power_line + sigma]
+        for end in (power_line[:-1], power_line[1:]):
+            cons += [cp.abs(tl) <= end + sigma, cp.abs(tr) <= end + sigma]
     else:
         # eq. (12) with the wheel speeds (1 -/+ a kappa) v / R_R, as tangents at tangent_at
         for tt, factor in zip((tl, tr), wheel_speed_factors(grid.curvature, ac)):
             top, k = power_tangent(tangent_at, factor, params)
-            cons.append(cp.abs(tt) <= (top - cp.multiply(k, b - tangent_at)) / t_ref + sigma)
+            cap = (top - cp.multiply(k, b - tangent_at)) / t_ref
+            cons += [cp.abs(tt) <= cap[:-1] + sigma, cp.abs(tt) <= cap[1:] + sigma]
 
     travel_time = 2 * (ds @ d) / v_ref  # eq. (30)
     fuel_terms = epsilon < 1
     drive_fuel = cp.Constant(0.0)
     if fuel_terms:
-        pos_l, pos_r = cp.Variable(n, nonneg=True), cp.Variable(n, nonneg=True)
+        pos_l, pos_r = cp.Variable(m, nonneg=True), cp.Variable(m, nonneg=True)
         cons += [pos_l >= tl, pos_r >= tr]
-        w = trapezoid_weights(grid.s)
-        # eq. (32): c_1 / R_R * integral of (T_l^+ + T_r^+) ds
-        drive_fuel = apu.fuel_per_watt * t_ref / ac.wheel_radius * (w @ (pos_l + pos_r))
+        # eq. (32): c_1 / R_R * integral of (T_l^+ + T_r^+) ds, exact for held torques
+        drive_fuel = apu.fuel_per_watt * t_ref / ac.wheel_radius * (ds @ (pos_l + pos_r))
     limits = limits or LimitRows()
     heat_vars, heat_scale = None, t_ref**2 / v_ref
     if heat_limit is not None or limits.thermal is not None:
-        # the heat of each interval, dt * mean(T^2) = ds (T_i^2 + T_i+1^2) / (sqrt b_i +
-        # sqrt b_i+1), is heat_scale * ds * g with g * (c_i + c_i+1) >= T_i^2 + T_i+1^2
+        # the heat of each interval, dt T^2 = 2 ds T^2 / (sqrt b_i + sqrt b_i+1), is
+        # heat_scale * ds * g with g * (c_i + c_i+1) >= 2 T^2
         heat = []
         for tt in (tl, tr):
-            g = cp.Variable(n - 1)
-            cons.append(_rotated_soc(g, c[:-1] + c[1:], tt[:-1], tt[1:]))
+            g = cp.Variable(m)
+            cons.append(_rotated_soc(g, c[:-1] + c[1:], np.sqrt(2) * tt))
             heat.append(g)
     if heat_limit is not None:
         # eq. (29): the sum of the interval heats, row scaled to order 1
@@ -215,40 +230,35 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
                      theta[1:] >= cp.multiply(decay, theta[:-1])
                      + cp.multiply(mo.heat_coefficient * heat_scale / span * gain * ds, g),
                      theta <= 1 + rise]
-    if limits.dt_tangent is not None:
+    if limits.dt_tangent is not None and m > 1:
         dt0, g_lo, g_hi, b_hat = limits.dt_tangent
-        # the tangent of the interval times, as a fraction of dt0 (a lower bound, so every
-        # rate bound below is conservative)
-        dt_rel = 1 + (cp.multiply(g_lo / dt0, b[:-1] - b_hat[:-1])
-                      + cp.multiply(g_hi / dt0, b[1:] - b_hat[1:]))
-        if pl.jerk_max is not None:  # |a_i+1 - a_i| <= j_max dt
-            cons.append(cp.abs(cp.diff(a)) / (pl.jerk_max * dt0) <= dt_rel + slack("jerk", n - 1))
+        # the time between neighbouring intervals' midpoints, (dt_k + dt_k+1) / 2, by the
+        # tangent of the interval times (a lower bound, so every rate bound below is
+        # conservative), as a fraction of its value at b_hat
+        dt_tan = dt0 + (cp.multiply(g_lo, b[:-1] - b_hat[:-1])
+                        + cp.multiply(g_hi, b[1:] - b_hat[1:]))
+        gap0 = 0.5 * (dt0[:-1] + dt0[1:])
+        gap_rel = cp.multiply(0.5 / gap0, dt_tan[:-1] + dt_tan[1:])
+        if pl.jerk_max is not None:  # |a_k+1 - a_k| <= j_max * gap
+            cons.append(cp.abs(cp.diff(a)) / (pl.jerk_max * gap0) <= gap_rel + slack("jerk", m - 1))
     if limits.steering is not None:
         delta0, d_force, d_beta, d_dbeta, force0, beta0, dbeta0 = limits.steering
         delta = delta0 + cp.multiply(d_force, f_ref * f - force0)  # eq. (4) linearised
         if free:
-            delta = (delta + cp.multiply(d_beta, beta - beta0)
+            delta = (delta + cp.multiply(d_beta, beta_mid - beta0)
                      + cp.multiply(d_dbeta, dbeta - dbeta0))
         if ac.steering_angle_max is not None:
-            cons.append(cp.abs(delta) / ac.steering_angle_max <= 1 + slack("steering_angle", n))
-        if ac.steering_rate_max is not None:
-            cons.append(cp.abs(cp.diff(delta)) / (ac.steering_rate_max * dt0)
-                        <= dt_rel + slack("steering_rate", n - 1))
+            cons.append(cp.abs(delta) / ac.steering_angle_max <= 1 + slack("steering_angle", m))
+        if ac.steering_rate_max is not None and limits.dt_tangent is not None and m > 1:
+            cons.append(cp.abs(cp.diff(delta)) / (ac.steering_rate_max * gap0)
+                        <= gap_rel + slack("steering_rate", m - 1))
     fuel = apu.idle_fuel_flow * travel_time + drive_fuel  # eq. (32)
     objective = epsilon * travel_time + (1 - epsilon) * fuel  # eq. (33)
     t_nominal = float(grid.s[-1] / v_ref)  # objective scale: the cost of a plan at v_ref
     cost_scale = (epsilon + (1 - epsilon) * apu.idle_fuel_flow) * t_nominal
-    # Trapezoidal collocation leaves an odd-even mode in a (only a_i + a_i+1 is fixed) that a
-    # linear cost does not see; a tiny total-variation term on a picks the smooth optimum.
-    smoothing = SMOOTHING * cp.norm1(cp.diff(a))
     penalty = elastic * cp.sum(sigma) if elastic is not None else 0.0
     penalty = penalty + LIMIT_WEIGHT * sum(cp.sum(v) for v in slack_vars.values())
-    if free:  # central differences leave an odd-even mode in beta; with beta free, how the
-        # lateral force and yaw moment are shared is degenerate: tiny variation terms pick
-        # the smooth optimum
-        penalty = penalty + BETA_SMOOTHING * cp.norm1(cp.diff(dbeta)) + EFFORT_SMOOTHING * (
-            cp.norm1(cp.diff(f)) + cp.norm1(cp.diff(tr - tl)))
-    problem = cp.Problem(cp.Minimize(objective / cost_scale + smoothing + penalty), cons)
+    problem = cp.Problem(cp.Minimize(objective / cost_scale + penalty), cons)
     try:
         with warnings.catch_warnings():  # the status is handled below; no stray warnings
             warnings.simplefilter("ignore", UserWarning)

@@ -1,8 +1,8 @@
 """Why a route is infeasible: where along it, and which limit.
 
-A point is steadily flyable if some speed up to its limit satisfies every actuator bound
-with a = 0. The point whose best speed still violates a bound most is reported, with the
-effort needed there. Routes that pass that test fail on dynamics or the heat budget. A heat
+An interval is steadily flyable if some speed up to its limit (the lower of its ends')
+satisfies every actuator bound with a = 0. The interval whose best speed still violates a
+bound most is reported by its midpoint, with the effort needed there. Routes that pass that test fail on dynamics or the heat budget. A heat
 budget is checked first: if the problem solves without it, the budget is the reason.
 """
 
@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model.flyability import interval_rates
+from ..model.flyability import step_rates
 from ..model.vehicle import (
     EffortMap,
     Sideslip,
     heat_integral,
+    interval_curvature,
     interval_times,
     power_torque_limit,
     steering_angle,
@@ -22,54 +23,56 @@ from ..model.vehicle import (
 )
 from ..params import Params
 from ..route.geometry import Grid
+from ..route.operators import midpoints
 from .cvxpy_backend import BETA_MAX, solve
 
 N_SPEEDS = 200
 NO_SLACK = 1e-6  # elastic slack (units of the bounds) that counts as none
 
 
-def power_cap(b: np.ndarray, grid: Grid, params: Params) -> np.ndarray:
-    """Torque allowed by the power model at b (n_points, n_speeds), in N m."""
+def power_cap(b: np.ndarray, kappa: np.ndarray, params: Params) -> np.ndarray:
+    """Torque allowed by the power model at b (n_intervals, n_speeds) and the intervals'
+    curvature kappa, in N m."""
     mo, ac = params.motor, params.aircraft
     if params.planner.power_model == "line":
         return mo.torque_max - mo.power_slope * (b - mo.power_knee)  # eq. (28)
-    return power_torque_limit(b, grid.curvature[:, None], ac, mo)  # eq. (12)
+    return power_torque_limit(b, kappa[:, None], ac, mo)  # eq. (12)
 
 
-def steady_violations(grid: Grid, effort: EffortMap, params: Params, b: np.ndarray):
+def steady_violations(kappa: np.ndarray, effort: EffortMap, params: Params, b: np.ndarray):
     """Normalised violations (>0 is violated) for torque, power line, nose force.
 
-    b has shape (n_points, n_speeds); returns an array (3, n_points, n_speeds) and the
-    efforts (n_points, n_speeds, 3) at a = 0.
+    b has shape (n_intervals, n_speeds); returns an array (3, n_intervals, n_speeds) and the
+    efforts (n_intervals, n_speeds, 3) at a = 0.
     """
     mo, ac = params.motor, params.aircraft
     eff = effort.B[:, None, :] * b[..., None] + effort.C[:, None, :]
     torque = np.maximum(np.abs(eff[..., 0]), np.abs(eff[..., 1]))
-    line = power_cap(b, grid, params)
+    line = power_cap(b, kappa, params)
     viol = np.stack([torque / mo.torque_max - 1, (torque - line) / mo.torque_max,
                      np.abs(eff[..., 2]) / ac.nose_force_max - 1])
     return viol, eff
 
 
 def steady_infeasibility(grid: Grid, effort: EffortMap, params: Params) -> str | None:
-    """A one-line diagnosis if some point cannot be held at any steady speed, else None."""
+    """A one-line diagnosis if some interval cannot be held at any steady speed, else None."""
     mo, ac = params.motor, params.aircraft
     frac = np.linspace(0.0, 1.0, N_SPEEDS)
-    v = 0.05 + (grid.speed_limit[:, None] - 0.05) * frac[None, :]
+    limit = np.minimum(grid.speed_limit[:-1], grid.speed_limit[1:])
+    v = 0.05 + (limit[:, None] - 0.05) * frac[None, :]
     b = v**2
-    viol, eff = steady_violations(grid, effort, params, b)
+    kappa = interval_curvature(grid.s, grid.curvature)[0]
+    viol, eff = steady_violations(kappa, effort, params, b)
     worst_over_limits = viol.max(axis=0)
     best = worst_over_limits.argmin(axis=1)
-    rows = np.arange(grid.n_points)
+    rows = np.arange(kappa.size)
     margin = worst_over_limits[rows, best]
     if margin.max() <= 1e-9:
         return None
     i = int(margin.argmax())
     j = int(best[i])
     which = int(viol[:, i, j].argmax())
-    kappa = grid.curvature[i]
-    place = (f"turn at s = {grid.s[i]:,.0f} m (R = {1 / abs(kappa):,.0f} m)" if kappa != 0
-             else f"straight at s = {grid.s[i]:,.0f} m")
+    place = _place(grid, i)
     at_limit = j == N_SPEEDS - 1
     speed = (f"at the {v[i, j]:.1f} m/s limit" if at_limit
              else f"at its best speed {v[i, j]:.1f} m/s")
@@ -81,7 +84,7 @@ def steady_infeasibility(grid: Grid, effort: EffortMap, params: Params) -> str |
     if which == 0:
         return (f"{place} needs motor torque {torque / 1e3:.1f} kN m > "
                 f"{mo.torque_max / 1e3:.1f} kN m {speed}")
-    line = power_cap(b, grid, params)[i, j]
+    line = power_cap(b, kappa, params)[i, j]
     return (f"{place} needs motor torque {torque / 1e3:.1f} kN m > power limit "
             f"{line / 1e3:.1f} kN m {speed}")
 
@@ -142,10 +145,8 @@ def diagnose_slack(grid: Grid, effort: EffortMap, params: Params, sol) -> str:
         if free is not None:
             return _heat_budget(grid, pl.heat_limit, free)
     i = int(np.argmax(sol.slack))
-    kappa = grid.curvature[i]
-    place = (f"turn at s = {grid.s[i]:,.0f} m (R = {1 / abs(kappa):,.0f} m)" if kappa != 0
-             else f"straight at s = {grid.s[i]:,.0f} m")
-    v = np.sqrt(max(sol.b[i], 0.0))
+    place = _place(grid, i)
+    v = np.sqrt(max(0.5 * (sol.b[i] + sol.b[i + 1]), 0.0))
     torque = max(abs(sol.torque_l[i]), abs(sol.torque_r[i]))
     if abs(sol.nose_force[i]) / ac.nose_force_max >= torque / mo.torque_max:
         need = (f"nose-gear force {abs(sol.nose_force[i]) / 1e3:.1f} kN > "
@@ -157,6 +158,14 @@ def diagnose_slack(grid: Grid, effort: EffortMap, params: Params, sol) -> str:
 
 
 def _place(grid: Grid, i: int) -> str:
+    """Interval i, named by its midpoint."""
+    kappa = interval_curvature(grid.s, grid.curvature)[0][i]
+    s = midpoints(grid.s)[i]
+    return (f"turn at s = {s:,.0f} m (R = {1 / abs(kappa):,.0f} m)" if kappa != 0
+            else f"straight at s = {s:,.0f} m")
+
+
+def _node_place(grid: Grid, i: int) -> str:
     kappa = grid.curvature[i]
     return (f"turn at s = {grid.s[i]:,.0f} m (R = {1 / abs(kappa):,.0f} m)" if kappa != 0
             else f"straight at s = {grid.s[i]:,.0f} m")
@@ -169,7 +178,6 @@ def diagnose_limits(grid: Grid, params: Params, sol, slip: Sideslip) -> str:
     name, arr = max(sol.limit_slack.items(), key=lambda kv: float(kv[1].max(initial=0.0)))
     v = np.sqrt(np.maximum(sol.b, 0.0))
     dt = interval_times(grid.s, v)
-    t = np.concatenate([[0.0], np.cumsum(dt)])
     if name == "temperature":
         temps = {side: temperature(tq, dt, mo)
                  for side, tq in (("left", sol.torque_l), ("right", sol.torque_r))}
@@ -178,19 +186,20 @@ def diagnose_limits(grid: Grid, params: Params, sol, slip: Sideslip) -> str:
         i = int(over[0]) if over.size else int(np.argmax(temps[side]))
         return (f"infeasible: the motors cannot stay within motor.temperature_max = "
                 f"{mo.temperature_max:g} degC (eq. 13): the closest plan passes it at the "
-                f"{_place(grid, i)} and reaches {temps[side].max():.1f} degC ({side} motor) "
+                f"{_node_place(grid, i)} and reaches {temps[side].max():.1f} degC ({side} motor) "
                 f"at s = {grid.s[int(np.argmax(temps[side]))]:,.0f} m")
-    i = int(np.argmax(arr))
-    delta = steering_angle(sol.nose_force, grid.curvature, slip, ac)
+    i = int(np.argmax(arr))  # an interval (angle) or the interior node i + 1 (rates)
+    delta = steering_angle(sol.nose_force, interval_curvature(grid.s, grid.curvature)[0],
+                           slip, ac)
     if name == "steering_angle":
         return (f"infeasible: {_place(grid, i)} needs nose-wheel steering "
                 f"{np.rad2deg(abs(delta[i])):.0f} deg > aircraft.steering_angle_max = "
                 f"{np.rad2deg(ac.steering_angle_max):.0f} deg")
     if name == "steering_rate":
-        rate = abs(interval_rates(delta, t)[i])
-        return (f"infeasible: {_place(grid, i)} needs steering rate {np.rad2deg(rate):.0f} "
+        rate = abs(step_rates(delta, dt)[i])
+        return (f"infeasible: {_node_place(grid, i + 1)} needs steering rate {np.rad2deg(rate):.0f} "
                 f"deg/s > aircraft.steering_rate_max = {np.rad2deg(ac.steering_rate_max):.0f} "
-                f"deg/s at {v[i]:.1f} m/s")
-    jerk = abs(interval_rates(sol.a, t)[i])
-    return (f"infeasible: {_place(grid, i)} needs jerk {jerk:.2f} m/s^3 > planner.jerk_max = "
+                f"deg/s at {v[i + 1]:.1f} m/s")
+    jerk = abs(step_rates(sol.a, dt)[i])
+    return (f"infeasible: {_node_place(grid, i + 1)} needs jerk {jerk:.2f} m/s^3 > planner.jerk_max = "
             f"{pl.jerk_max:g} m/s^3")
