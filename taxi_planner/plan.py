@@ -156,6 +156,7 @@ def solve_sequential(grid: Grid, params: Params):
     # the temperature rows enter once an iterate comes within THERMAL_MARGIN of the limit and
     # stay: an inactive constraint does not change a convex optimum, and it costs solve time
     thermal_on = False
+    calm = ({}, {})
     info = {"iterations": 1, "objective_change": 0.0, "sideslip_change_rad": 0.0}
     for iteration in range(1, SEQ_MAX_ITER + 1):
         b_mid = 0.5 * (b_lin[:-1] + b_lin[1:])
@@ -165,6 +166,9 @@ def solve_sequential(grid: Grid, params: Params):
             force_hat = effort.efforts(a_hat, b_mid, lin)[:, 2]
         limits = limit_rows(grid, params, b_lin if b_hat is None else b_hat, force_hat, lin,
                             thermal=thermal_on)
+        limits = dataclasses.replace(limits, calm=tuple(
+            (np.array(sorted(c), dtype=int), np.array([c[k] for k in sorted(c)]))
+            for c in calm))
         new = solve(grid, effort, params, pl.epsilon, pl.heat_limit,
                     tangent_at=b_hat if exact else None, elastic=elastic,
                     beta_hat=beta_lin if sideslip else None, beta_trust=trust, limits=limits)
@@ -196,7 +200,8 @@ def solve_sequential(grid: Grid, params: Params):
         thermal_on = thermal_on or (pl.thermal_limit == "temperature" and (
             exact_q["temperature"].max() > mo.temperature_max - THERMAL_MARGIN * (
                 mo.temperature_max - mo.ambient_temperature)))
-        settled = sol.status == "optimal" and no_slack and consistent and within
+        zigzag = _add_calm_rows(calm, sol, params)
+        settled = sol.status == "optimal" and no_slack and consistent and within and not zigzag
         if settled and change <= SEQ_TOL:
             break
         if (iteration >= STALL_AFTER and change <= SEQ_TOL and _limit_slack(sol) > SLACK_TOL
@@ -212,6 +217,23 @@ def solve_sequential(grid: Grid, params: Params):
             beta_lin = w * sol.beta + (1 - w) * beta_lin
             lin = interval_sideslip(grid.s, beta_lin)
     return dataclasses.replace(sol, solve_time=solve_time), slip, effort, info
+
+
+def _add_calm_rows(calm, sol, params) -> bool:
+    """Rows against the reversals of this iterate (F_yf, T_r - T_l); True if it has any."""
+    found = False
+    for rows, x, bound in ((calm[0], sol.nose_force, params.aircraft.nose_force_max),
+                           (calm[1], sol.torque_r - sol.torque_l, params.motor.torque_max)):
+        step = np.diff(x) / bound
+        big = np.abs(step) > 0.1
+        flip = np.sign(step[:-1]) * np.sign(step[1:]) < 0
+        for j in np.flatnonzero(flip & big[:-1] & big[1:]):
+            found = True
+            if abs(step[j]) >= abs(step[j + 1]):
+                rows[int(j + 1)] = float(np.sign(step[j]))
+            else:
+                rows[int(j)] = float(np.sign(step[j + 1]))
+    return found
 
 
 def _has_limits(params: Params) -> bool:

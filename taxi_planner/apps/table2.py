@@ -15,7 +15,6 @@ from ..errors import InfeasibleError
 from ..params import Params
 from ..plan import Plan, plan_route
 from ..route.load import RouteInput, load_route
-from ..route.operators import trapezoid_weights
 
 HEAT_LIMIT_HT = 1.258e10  # N^2 m^2 s per motor, eq. (29): fitted (README, "Calibration")
 SPEED_LIMIT_STRAIGHT = 10.29  # m/s (20 kt): the speed-limit vector of the paper's route
@@ -65,8 +64,8 @@ def fuel_breakdown(plan: Plan) -> dict[str, float]:
     """
     p, g = plan.params, plan.grid
     ac, apu = p.aircraft, p.apu
-    w = trapezoid_weights(g.s)
-    tl, tr = plan.torque_left, plan.torque_right
+    w = g.ds  # the torques are held over each interval
+    tl, tr = plan.held("torque_left"), plan.held("torque_right")
     net = (tl + tr) / ac.wheel_radius
     paid = (np.maximum(tl, 0) + np.maximum(tr, 0)) / ac.wheel_radius
     fr = ac.rolling_resistance

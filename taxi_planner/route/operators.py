@@ -50,8 +50,3 @@ def interval_second_derivative_matrix(s: np.ndarray) -> sp.csr_matrix:
                           (np.tile(k, 2), np.concatenate([lo, hi]))), shape=(m, m))
     return (diff @ slope).tocsr()
 
-
-def trapezoid_weights(s: np.ndarray) -> np.ndarray:
-    """Weights w (m) with w @ f the trapezoidal integral of f over s."""
-    ds = np.diff(s)
-    return np.concatenate([[0.0], ds]) / 2 + np.concatenate([ds, [0.0]]) / 2

@@ -37,6 +37,7 @@ VERBOSE = False
 BETA_MAX = 0.8  # rad, physical bound on a free sideslip
 BETA_TRUST = 0.2  # rad, trust region of a free sideslip around its linearisation point
 SOLVER_OPTS = dict(tol_gap_abs=1e-6, tol_gap_rel=1e-6, tol_feas=1e-7)
+CALM_SHARE = 0.1 * (1 - 1e-3)
 LIMIT_WEIGHT = 100.0  # exact L1 penalty per unit of slack on the issue-7 limits (scaled)
 
 
@@ -57,6 +58,7 @@ class LimitRows:
     thermal: tuple | None = None
     dt_tangent: tuple | None = None
     steering: tuple | None = None
+    calm: tuple | None = None
 
 
 @dataclass(frozen=True)
@@ -252,6 +254,11 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
         if ac.steering_rate_max is not None and limits.dt_tangent is not None and m > 1:
             cons.append(cp.abs(cp.diff(delta)) / (ac.steering_rate_max * gap0)
                         <= gap_rel + slack("steering_rate", m - 1))
+    if limits.calm is not None:
+        for x, (steps, dirs) in zip((f, tr - tl), limits.calm):
+            if steps.size:
+                cons.append(cp.multiply(dirs, x[steps + 1] - x[steps])
+                            >= -CALM_SHARE - slack(f"calm{len(slack_vars)}", steps.size))
     fuel = apu.idle_fuel_flow * travel_time + drive_fuel  # eq. (32)
     objective = epsilon * travel_time + (1 - epsilon) * fuel  # eq. (33)
     t_nominal = float(grid.s[-1] / v_ref)  # objective scale: the cost of a plan at v_ref
