@@ -434,9 +434,10 @@ def resample(plan: Plan, period: float) -> dict[str, np.ndarray]:
     """The plan at a fixed time step `period` (s), for setpoints.
 
     Within each interval the acceleration is constant (the same assumption as the time
-    formula), so s(t) and v(t) are exact; the efforts and the steering angle are held over
-    their interval, as planned (zero-order hold); the sideslip and the path are interpolated
-    in s.
+    formula), so s(t) and v(t) are exact; the torques and the nose-gear force are held over
+    their interval, as planned (zero-order hold); the steering angle runs linearly in time
+    between the intervals' midpoints (the rate that the steering rate limit bounds), flat
+    before the first and after the last; the sideslip and the path are interpolated in s.
     """
     if not period > 0:
         raise ValueError("period must be positive")
@@ -448,9 +449,14 @@ def resample(plan: Plan, period: float) -> dict[str, np.ndarray]:
     v = plan.v[k] + acc * tau
     s = np.minimum(plan.grid.s[k] + plan.v[k] * tau + 0.5 * acc * tau**2, plan.grid.s[-1])
     out = {"t": t_out, "s": s, "v": v, "a": acc}
-    for key in ("torque_left", "torque_right", "nose_gear_force", "steering_angle"):
+    for key in ("torque_left", "torque_right", "nose_gear_force"):
         out[key] = getattr(plan, key)[k]
-    out["steering_rate"] = np.interp(s, plan.grid.s, plan.steering_rate)
+    t_mid, delta = 0.5 * (plan.t[:-1] + plan.t[1:]), plan.held("steering_angle")
+    out["steering_angle"] = np.interp(t_out, t_mid, delta)
+    j = np.clip(np.searchsorted(t_mid, t_out, side="right") - 1, 0, max(t_mid.size - 2, 0))
+    rate = np.diff(delta) / np.diff(t_mid) if t_mid.size > 1 else np.zeros(1)
+    inside = (t_out >= t_mid[0]) & (t_out < t_mid[-1])
+    out["steering_rate"] = np.where(inside, rate[np.minimum(j, rate.size - 1)], 0.0)
     out["sideslip"] = np.interp(s, plan.grid.s, plan.sideslip)
     out["heading"] = np.interp(s, plan.grid.s, plan.grid.heading)
     out["x"] = np.interp(s, plan.grid.s, plan.grid.x)

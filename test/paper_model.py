@@ -83,17 +83,18 @@ def interval_times(s: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def objective(s: np.ndarray, b: np.ndarray, torque_l: np.ndarray, torque_r: np.ndarray,
               params: Params, epsilon: float) -> dict[str, float]:
-    """eps C_T + (1 - eps) C_F, eqs. (30), (32) and (33), trapezoidal in s for the drive part.
+    """eps C_T + (1 - eps) C_F, eqs. (30), (32) and (33), for node speeds b and torques held
+    over each interval (one per interval): the drive part sum of c_1 / R_R T^+ ds.
 
-    Also the heat (29) per motor as the planner discretises it, dt * mean(T^2) per interval.
+    Also the heat (29) per motor, dt T^2 per interval.
     """
     apu, rr = params.apu, params.aircraft.wheel_radius
     dt = interval_times(s, b)
     time = float(dt.sum())
     plus = np.maximum(torque_l, 0) + np.maximum(torque_r, 0)
-    drive = float(apu.fuel_per_watt / rr * np.sum(np.diff(s) * 0.5 * (plus[1:] + plus[:-1])))
+    drive = float(apu.fuel_per_watt / rr * np.sum(np.diff(s) * plus))
     fuel = apu.idle_fuel_flow * time + drive
-    heat = [float(np.sum(dt * 0.5 * (t[1:] ** 2 + t[:-1] ** 2))) for t in (torque_l, torque_r)]
+    heat = [float(np.sum(dt * t**2)) for t in (torque_l, torque_r)]
     return {"objective": epsilon * time + (1 - epsilon) * fuel, "time": time, "fuel": fuel,
             "drive_fuel": drive, "heat_left": heat[0], "heat_right": heat[1]}
 

@@ -8,7 +8,7 @@ from scipy.integrate import solve_ivp
 
 from taxi_planner.errors import InfeasibleError
 from taxi_planner.model import vehicle as model
-from taxi_planner.model.flyability import interval_rates, reversals
+from taxi_planner.model.flyability import reversals, step_rates
 from taxi_planner.params import Params
 from taxi_planner.plan import plan_route
 from taxi_planner.route.load import RouteInput
@@ -26,16 +26,16 @@ def test_reversals_count_only_big_sign_flips():
 
 
 def test_temperature_recursion_matches_an_ode_solver():
-    """model.temperature solves eq. (13) exactly per interval with the interval's mean T^2;
+    """model.temperature solves eq. (13) exactly per interval for the torque held over it;
     an independent adaptive integration of the same heating agrees."""
     mo = Params().motor
     rng = np.random.default_rng(3)
-    torque = rng.uniform(-12000, 12000, 30)
+    torque = rng.uniform(-12000, 12000, 29)
     dt = rng.uniform(0.5, 40.0, 29)
     mo = Params().replace("motor", initial_temperature=40.0).motor
     theta = model.temperature(torque, dt, mo)
     t = np.concatenate([[0.0], np.cumsum(dt)])
-    q = 0.5 * (torque[:-1] ** 2 + torque[1:] ** 2)
+    q = torque**2
 
     def rhs(time, y):
         k = min(np.searchsorted(t, time, side="right") - 1, q.size - 1)
@@ -66,7 +66,7 @@ def test_temperature_limit_holds_and_binds(hot):
         limited.temperature_right.max())
     # independent recomputation from the plan's own times and torques
     dt = np.diff(limited.t)
-    again = model.temperature(limited.torque_right, dt, limited.params.motor)
+    again = model.temperature(limited.held("torque_right"), dt, limited.params.motor)
     np.testing.assert_allclose(again, limited.temperature_right, atol=1e-9)
     # a cooler plan costs time
     assert limited.summary["travel_time_s"] > free.summary["travel_time_s"]
@@ -107,16 +107,17 @@ def corner_plans():
 
 def test_steering_rate_holds_and_binds(corner_plans):
     free, lim = corner_plans
-    rate_free = np.abs(interval_rates(free.steering_angle, free.t)).max()
-    rate = np.abs(interval_rates(lim.steering_angle, lim.t)).max()
+    rate_free = np.abs(step_rates(free.held("steering_angle"), np.diff(free.t))).max()
+    rate = np.abs(step_rates(lim.held("steering_angle"), np.diff(lim.t))).max()
     assert rate_free > np.radians(10.0)
     assert rate <= np.radians(5.0) * (1 + 1e-3)
     assert rate == pytest.approx(np.radians(5.0), rel=1e-2)  # binds
     assert lim.summary["max_steering_rate_deg_s"] == pytest.approx(np.rad2deg(rate))
     # eq. (4) recomputed from the plan's arrays: the angle it reports is the one it limits
-    delta = model.steering_angle(lim.nose_gear_force, lim.grid.curvature, lim.slip,
+    kappa = model.interval_curvature(lim.grid.s, lim.grid.curvature)[0]
+    delta = model.steering_angle(lim.held("nose_gear_force"), kappa, lim.slip,
                                  lim.params.aircraft)
-    np.testing.assert_allclose(delta, lim.steering_angle, atol=1e-12)
+    np.testing.assert_allclose(delta, lim.held("steering_angle"), atol=1e-12)
     assert lim.summary["travel_time_s"] > free.summary["travel_time_s"]
 
 
@@ -127,8 +128,8 @@ def test_jerk_limit_holds_and_binds():
     grid = dict(epsilon=1.0, ds_straight=2.0, ds_curve=2.0)
     free = plan_route(route, PAPER.replace("planner", **grid))
     lim = plan_route(route, PAPER.replace("planner", jerk_max=0.5, **grid))
-    jerk_free = np.abs(interval_rates(free.a, free.t)).max()
-    jerk = np.abs(interval_rates(lim.a, lim.t)).max()
+    jerk_free = np.abs(step_rates(free.held("a"), np.diff(free.t))).max()
+    jerk = np.abs(step_rates(lim.held("a"), np.diff(lim.t))).max()
     assert jerk_free > 0.6
     assert jerk <= 0.5 * (1 + 1e-3)
     assert jerk == pytest.approx(0.5, rel=1e-2)

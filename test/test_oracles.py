@@ -37,25 +37,31 @@ def line_plans(reference_route):
 
 def paper_objective(plan):
     """eps C_T + (1 - eps) C_F of the planner's arrays, recomputed from the paper."""
-    return paper_model.objective(plan.grid.s, plan.v**2, plan.torque_left, plan.torque_right,
-                                 plan.params, plan.epsilon)
+    return paper_model.objective(plan.grid.s, plan.v**2, plan.held("torque_left"),
+                                 plan.held("torque_right"), plan.params, plan.epsilon)
 
 
 def test_paper_efforts_reproduce_the_plan(line_plans):
-    """The oracles' own eqs. (23)-(25) give the planner's efforts from its (a, b): the model,
-    not only the solver, is checked (to 1e-6 of m g)."""
+    """The oracles' own eqs. (23)-(25) give the planner's held efforts from its node speeds,
+    at each interval's midpoint with the interval's exact acceleration: the model, not only
+    the solver, is checked (to 1e-6 of m g)."""
     for plan in line_plans.values():
         g, ac = plan.grid, plan.params.aircraft
-        e = paper_model.efforts(g.curvature, g.curvature_rate, plan.params).at(plan.a, plan.v**2)
+        b = plan.v**2
+        kappa = 0.5 * (g.curvature[:-1] + g.curvature[1:])
+        e = paper_model.efforts(kappa, np.diff(g.curvature) / g.ds, plan.params).at(
+            np.diff(b) / (2 * g.ds), 0.5 * (b[:-1] + b[1:]))
         weight = ac.mass * ac.gravity
-        np.testing.assert_allclose(e[:, 0], plan.torque_left, atol=1e-6 * weight * ac.wheel_radius)
-        np.testing.assert_allclose(e[:, 1], plan.torque_right, atol=1e-6 * weight * ac.wheel_radius)
-        np.testing.assert_allclose(e[:, 2], plan.nose_gear_force, atol=1e-6 * weight)
+        tol = 1e-6 * weight * ac.wheel_radius
+        np.testing.assert_allclose(e[:, 0], plan.held("torque_left"), atol=tol)
+        np.testing.assert_allclose(e[:, 1], plan.held("torque_right"), atol=tol)
+        np.testing.assert_allclose(e[:, 2], plan.held("nose_gear_force"), atol=1e-6 * weight)
 
 
 def test_time_optimal_matches_toppra(line_plans):
     """T against TOPP-RA on the same grid. The two discretisations differ slightly (toppra's
-    u_i per interval against the trapezoid's a_i + a_i+1); observed: +0.041 % on the reference
+    constraints at the nodes, the planner's efforts held per interval); observed before the
+    staggered scheme: +0.041 % on the reference
     route before the Table II fit, +0.091 % on the fitted one (5,592 m, mu_R = 0.02). A torque
     bound 5 % low or a power line 5 % steeper moves it by 0.2 %."""
     plan = line_plans["T"]
@@ -72,7 +78,7 @@ def test_fuel_and_heat_setups_match_ipopt(line_plans, name):
     eps, heat = SETUPS[name]
     plan = line_plans[name]
     g = plan.grid
-    oracle = ipopt_plan(g.s, g.curvature, g.curvature_rate, g.speed_limit, plan.params, eps,
+    oracle = ipopt_plan(g.s, g.curvature, g.speed_limit, plan.params, eps,
                         heat)
     assert oracle["status"] == "Solve_Succeeded"
     mine = paper_objective(plan)

@@ -82,13 +82,16 @@ def test_recomputed_from_arrays(which, request):
                   np.diff(plan.v) / np.where(steady, 1.0, acc))
     assert np.sum(dt) == pytest.approx(plan.summary["travel_time_s"], rel=1e-6)
     np.testing.assert_allclose(plan.t[-1], plan.summary["travel_time_s"])
-    # fuel in the time domain (eq. 14 integrated over t) vs eq. (32) over s
-    flow = model.fuel_flow(plan.torque_left, plan.torque_right, plan.v, ac, apu)
-    fuel_t = np.sum(dt * 0.5 * (flow[1:] + flow[:-1]))
-    assert fuel_t == pytest.approx(plan.summary["fuel_kg"], rel=5e-3)
-    # equations of motion from the returned arrays
-    res = model.dynamics_residuals(plan.a, plan.v**2, plan.torque_left, plan.torque_right,
-                                   plan.nose_gear_force, g.curvature, g.curvature_rate,
+    # fuel in the time domain (eq. 14 integrated over t, with the held torques and the exact
+    # v(t) of each interval: the mean of v over dt is ds / dt) vs eq. (32) over s
+    tl, tr = plan.held("torque_left"), plan.held("torque_right")
+    flow = model.fuel_flow(tl, tr, g.ds / dt, ac, apu)
+    assert np.sum(dt * flow) == pytest.approx(plan.summary["fuel_kg"], rel=1e-9)
+    # equations of motion from the returned arrays, at the interval midpoints
+    kappa, kappa_rate = model.interval_curvature(g.s, g.curvature)
+    np.testing.assert_allclose(plan.held("a"), acc, rtol=1e-9, atol=1e-12)
+    res = model.dynamics_residuals(acc, 0.5 * (plan.v[:-1] ** 2 + plan.v[1:] ** 2), tl, tr,
+                                   plan.held("nose_gear_force"), kappa, kappa_rate,
                                    plan.slip, ac)
     assert np.abs(res[:2]).max() < 1e-3 * ac.nose_force_max
     # bounds
@@ -102,10 +105,11 @@ def test_recomputed_from_arrays(which, request):
 
 def test_steering_inverts_the_tyre_model(plan_C):
     ac = plan_C.params.aircraft
-    phi = model.nose_kinematic_angle(plan_C.grid.curvature, plan_C.slip, ac)
-    f_cf = ac.nose_cornering_stiffness * (plan_C.steering_angle - phi)  # eq. (4), linear tyre
-    np.testing.assert_allclose(f_cf * np.cos(plan_C.steering_angle), plan_C.nose_gear_force,
-                               atol=1e-6)
+    kappa = model.interval_curvature(plan_C.grid.s, plan_C.grid.curvature)[0]
+    phi = model.nose_kinematic_angle(kappa, plan_C.slip, ac)
+    delta = plan_C.held("steering_angle")
+    f_cf = ac.nose_cornering_stiffness * (delta - phi)  # eq. (4), linear tyre
+    np.testing.assert_allclose(f_cf * np.cos(delta), plan_C.held("nose_gear_force"), atol=1e-6)
     assert np.abs(plan_C.steering_angle).max() < 0.2  # paper Fig. 5: about 0.1 rad
 
 
@@ -148,7 +152,13 @@ def test_resample_fixed_step(plan_C):
     np.testing.assert_allclose(out["t"], t, atol=1e-6)
     np.testing.assert_allclose(out["a"], (plan_C.v[k + 1] ** 2 - plan_C.v[k] ** 2)
                                / (2 * g.ds[k]), atol=1e-9)
-    np.testing.assert_allclose(out["torque_left"], np.interp(out["s"], g.s, plan_C.torque_left))
+    # the efforts are held over their interval (the sample at a node starts the next one)
+    kt = np.clip(np.searchsorted(plan_C.t, out["t"], side="right") - 1, 0, g.s.size - 2)
+    np.testing.assert_array_equal(out["torque_left"], plan_C.torque_left[kt])
+    # the steering angle runs linearly between the intervals' midpoints
+    t_mid = 0.5 * (plan_C.t[:-1] + plan_C.t[1:])
+    np.testing.assert_allclose(out["steering_angle"],
+                               np.interp(out["t"], t_mid, plan_C.held("steering_angle")))
 
 
 def test_grid_plan_reuses_grid(plan_C):
@@ -164,11 +174,12 @@ def test_route_from_smooth_samples():
 
 def test_corner_torques_do_not_chatter(plan_C):
     """Inside constant-radius arcs the speed is nearly constant; the torque must not jump
-    between neighbouring grid points (the odd-even mode of trapezoidal collocation)."""
+    between neighbouring intervals (as it did with the odd-even mode of trapezoidal
+    collocation at the nodes)."""
     g = plan_C.grid
-    arc = np.abs(g.curvature_rate) < 1e-9
-    arc &= np.abs(g.curvature) > 1.0 / 1000.0
-    t_avg = 0.5 * (plan_C.torque_left + plan_C.torque_right)
+    kappa, kappa_rate = model.interval_curvature(g.s, g.curvature)
+    arc = (np.abs(kappa_rate) < 1e-9) & (np.abs(kappa) > 1.0 / 1000.0)
+    t_avg = 0.5 * (plan_C.held("torque_left") + plan_C.held("torque_right"))
     jumps = np.abs(np.diff(t_avg))[arc[:-1] & arc[1:]]
     assert jumps.size > 100
     assert np.quantile(jumps, 0.95) < 0.01 * plan_C.params.motor.torque_max

@@ -10,7 +10,7 @@ from conftest import SHARED, shared_file
 
 from taxi_planner.apps.cli import main
 from taxi_planner.model import vehicle as model
-from taxi_planner.model.flyability import interval_rates, reversals
+from taxi_planner.model.flyability import reversals, step_rates
 from taxi_planner.params import Params
 from taxi_planner.plan import plan_route, resample
 from taxi_planner.route.load import load_route
@@ -49,28 +49,34 @@ def test_every_shared_route_plans_optimal(plans, name):
 @pytest.mark.parametrize("name", ROUTES)
 def test_every_shared_route_is_within_the_flyability_limits(plans, name):
     """Recomputed from the plan's own arrays: motor temperature by the exact recursion of
-    eq. (13), steering angle by eq. (4), steering rate and jerk per interval."""
+    eq. (13) for the held torques, steering angle by eq. (4) per interval, steering rate and
+    jerk between intervals."""
     _, plan = plans[name]
     p = plan.params
     ac, mo = p.aircraft, p.motor
     dt = np.diff(plan.t)
-    hottest = max(model.temperature(tq, dt, mo).max()
-                  for tq in (plan.torque_left, plan.torque_right))
+    hottest = max(model.temperature(plan.held(k), dt, mo).max()
+                  for k in ("torque_left", "torque_right"))
     assert hottest <= mo.temperature_max + 1e-3 * (mo.temperature_max - mo.ambient_temperature)
-    delta = model.steering_angle(plan.nose_gear_force, plan.grid.curvature, plan.slip, ac)
+    kappa = model.interval_curvature(plan.grid.s, plan.grid.curvature)[0]
+    delta = model.steering_angle(plan.held("nose_gear_force"), kappa, plan.slip, ac)
     assert np.abs(delta).max() <= ac.steering_angle_max * (1 + 1e-3)
-    assert np.abs(interval_rates(delta, plan.t)).max() <= ac.steering_rate_max * (1 + 1e-3)
-    assert np.abs(interval_rates(plan.a, plan.t)).max() <= p.planner.jerk_max * (1 + 1e-3)
+    assert np.abs(step_rates(delta, dt)).max() <= ac.steering_rate_max * (1 + 1e-3)
+    assert np.abs(step_rates(plan.held("a"), dt)).max() <= p.planner.jerk_max * (1 + 1e-3)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 7 open: the nose-gear force and the differential "
-                   "torque still zig-zag in the tight fillets (README, Real airport routes)")
 @pytest.mark.parametrize("name", ROUTES)
 def test_efforts_do_not_zig_zag(plans, name):
+    """Zero reversals of F_yf and T_r - T_l, counted on the held efforts themselves (not on
+    the summary); the sideslip does work in these corners, so the efforts do change."""
     _, plan = plans[name]
     p = plan.params
-    assert reversals(plan.nose_gear_force, p.aircraft.nose_force_max) == 0
-    assert reversals(plan.torque_right - plan.torque_left, p.motor.torque_max) == 0
+    force, t_diff = plan.held("nose_gear_force"), plan.held("torque_right") - plan.held(
+        "torque_left")
+    assert reversals(force, p.aircraft.nose_force_max) == 0
+    assert reversals(t_diff, p.motor.torque_max) == 0
+    assert np.abs(np.diff(force)).max() > 0.1 * p.aircraft.nose_force_max
+    assert np.abs(np.diff(t_diff)).max() > 0.1 * p.motor.torque_max
 
 
 @pytest.mark.parametrize("name", ROUTES)

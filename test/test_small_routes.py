@@ -37,28 +37,34 @@ def short_plans(short_route):
 
 
 def check_recomputed(plan, residuals):
-    """Time, fuel, bounds and the boundary speeds from the returned arrays alone."""
+    """Time, fuel, bounds and the boundary speeds from the returned arrays alone: node speeds,
+    efforts held over each interval (the last entry repeats the last interval's)."""
     p, g, s = plan.params, plan.grid, plan.summary
     ac, mo, apu = p.aircraft, p.motor, p.apu
     b = plan.v**2
     dt = paper_model.interval_times(g.s, b)
     assert s["travel_time_s"] == pytest.approx(dt.sum(), rel=1e-9)
     np.testing.assert_allclose(np.diff(plan.t), dt, rtol=1e-9)
-    # fuel (14) integrated in time, trapezoidal, against the summary's eq. (32)
-    pw = np.maximum(plan.torque_left, 0) + np.maximum(plan.torque_right, 0)
-    flow = apu.idle_fuel_flow + apu.fuel_per_watt * pw * plan.v / ac.wheel_radius
-    assert s["fuel_kg"] == pytest.approx(np.sum(dt * 0.5 * (flow[1:] + flow[:-1])), rel=3e-3)
-    np.testing.assert_allclose(plan.fuel_flow, flow, rtol=1e-12)
-    # powers (12) per wheel with the wheel speeds (1 -/+ a kappa) v / R_R
-    p_l, p_r = paper_model.wheel_powers(plan.torque_left, plan.torque_right, plan.v,
-                                        g.curvature, p)
-    np.testing.assert_allclose(plan.power_left, p_l, rtol=1e-12, atol=1e-6)
-    np.testing.assert_allclose(plan.power_right, p_r, rtol=1e-12, atol=1e-6)
+    tl, tr = plan.torque_left[:-1], plan.torque_right[:-1]
+    np.testing.assert_array_equal(plan.torque_left[-1], tl[-1])
+    # fuel (14) integrated in time (the mean speed over an interval is ds / dt) against the
+    # summary's eq. (32)
+    pw = np.maximum(tl, 0) + np.maximum(tr, 0)
+    flow = apu.idle_fuel_flow + apu.fuel_per_watt * pw * (g.ds / dt) / ac.wheel_radius
+    assert s["fuel_kg"] == pytest.approx(np.sum(dt * flow), rel=1e-9)
+    np.testing.assert_allclose(plan.fuel_flow[:-1], flow, rtol=1e-12)
+    # powers (12) per wheel with the wheel speeds (1 -/+ a kappa) v / R_R: the larger |P| of
+    # the interval's two ends
+    ends = [paper_model.wheel_powers(tl, tr, plan.v[k], g.curvature[k], p)
+            for k in (slice(None, -1), slice(1, None))]
+    for mine, (e0, e1) in zip((plan.power_left[:-1], plan.power_right[:-1]), zip(*ends)):
+        np.testing.assert_allclose(np.abs(mine), np.maximum(np.abs(e0), np.abs(e1)),
+                                   rtol=1e-12, atol=1e-6)
     assert s["fuel_idle_kg"] == pytest.approx(apu.idle_fuel_flow * dt.sum(), rel=1e-9)
-    drive = apu.fuel_per_watt / ac.wheel_radius * np.sum(g.ds * 0.5 * (pw[1:] + pw[:-1]))
+    drive = apu.fuel_per_watt / ac.wheel_radius * np.sum(g.ds * pw)
     assert s["fuel_drive_kg"] == pytest.approx(drive, rel=1e-9)
-    # eq. (18) trapezoidal and eqs. (23)-(25) from the paper
-    np.testing.assert_allclose(np.diff(b), g.ds * (plan.a[1:] + plan.a[:-1]),
+    # eq. (18): the held acceleration takes each interval from v_i to v_i+1
+    np.testing.assert_allclose(np.diff(b), 2 * g.ds * plan.a[:-1],
                                atol=1e-6 * g.speed_limit.max() ** 2)
     weight = ac.mass * ac.gravity
     assert np.abs(residuals[:2]).max() < 1e-4 * weight
@@ -70,26 +76,33 @@ def check_recomputed(plan, residuals):
     assert np.all(plan.v <= g.speed_limit * tol)
     assert plan.v[0] == pytest.approx(p.planner.start_speed, rel=1e-6)
     assert plan.v[-1] == pytest.approx(p.planner.end_speed, rel=1e-6)
-    # heat (29) and temperature (13) from the torques
-    for side, torque, temp in (("left", plan.torque_left, plan.temperature_left),
-                               ("right", plan.torque_right, plan.temperature_right)):
-        assert s[f"heat_{side}"] == pytest.approx(
-            np.sum(dt * 0.5 * (torque[1:] ** 2 + torque[:-1] ** 2)), rel=1e-9)
-        theta = np.full(torque.size, mo.ambient_temperature)
+    # heat (29) and temperature (13) from the held torques
+    for side, torque, temp in (("left", tl, plan.temperature_left),
+                               ("right", tr, plan.temperature_right)):
+        assert s[f"heat_{side}"] == pytest.approx(np.sum(dt * torque**2), rel=1e-9)
+        theta = np.full(torque.size + 1, mo.ambient_temperature)
         for i, h in enumerate(dt):
-            q = 0.5 * (torque[i] ** 2 + torque[i + 1] ** 2)
             decay = np.exp(-mo.cooling_coefficient * h)
             theta[i + 1] = (mo.ambient_temperature + (theta[i] - mo.ambient_temperature) * decay
-                            + mo.heat_coefficient * q * (1 - decay) / mo.cooling_coefficient)
+                            + mo.heat_coefficient * torque[i] ** 2 * (1 - decay)
+                            / mo.cooling_coefficient)
         np.testing.assert_allclose(temp, theta, rtol=1e-9)
 
 
+def midpoint_data(plan):
+    """(kappa, kappa', a, b) at the interval midpoints, from the grid and the node speeds."""
+    g, b = plan.grid, plan.v**2
+    return (0.5 * (g.curvature[:-1] + g.curvature[1:]), np.diff(g.curvature) / g.ds,
+            np.diff(b) / (2 * g.ds), 0.5 * (b[:-1] + b[1:]))
+
+
 def paper_residuals(plan):
-    g = plan.grid
-    e = paper_model.efforts(g.curvature, g.curvature_rate, plan.params).at(plan.a, plan.v**2)
+    kappa, kappa_rate, a, b = midpoint_data(plan)
+    e = paper_model.efforts(kappa, kappa_rate, plan.params).at(a, b)
     rr = plan.params.aircraft.wheel_radius
-    return np.stack([(e[:, 0] - plan.torque_left) / rr, e[:, 2] - plan.nose_gear_force,
-                     (e[:, 1] - plan.torque_right) / rr * plan.params.aircraft.nose_gear_x])
+    return np.stack([(e[:, 0] - plan.torque_left[:-1]) / rr,
+                     e[:, 2] - plan.nose_gear_force[:-1],
+                     (e[:, 1] - plan.torque_right[:-1]) / rr * plan.params.aircraft.nose_gear_x])
 
 
 @pytest.mark.parametrize("name", ["T", "C", "HC"])
@@ -99,8 +112,9 @@ def test_short_route_recomputed(short_plans, name):
     # power line (28) on both signs, as in (33)
     mo = plan.params.motor
     line = paper_model.power_line(plan.v**2, plan.params)
-    assert np.all(np.abs(plan.torque_left) <= line + 1e-5 * mo.torque_max)
-    assert np.all(np.abs(plan.torque_right) <= line + 1e-5 * mo.torque_max)
+    line = np.minimum(line[:-1], line[1:])  # a held torque meets both ends' speeds
+    assert np.all(np.abs(plan.torque_left[:-1]) <= line + 1e-5 * mo.torque_max)
+    assert np.all(np.abs(plan.torque_right[:-1]) <= line + 1e-5 * mo.torque_max)
 
 
 def test_short_route_time_optimal_matches_toppra(short_plans):
@@ -111,18 +125,19 @@ def test_short_route_time_optimal_matches_toppra(short_plans):
     # the line is active on the straights: full power line or full torque is used
     mo = plan.params.motor
     line = paper_model.power_line(plan.v**2, plan.params)
-    assert np.max(np.abs(plan.torque_left) / np.minimum(line, mo.torque_max)) > 0.999
+    line = np.minimum(np.minimum(line[:-1], line[1:]), mo.torque_max)
+    assert np.max(np.abs(plan.torque_left[:-1]) / line) > 0.999
 
 
 @pytest.mark.parametrize("name", ["C", "HC"])
 def test_short_route_matches_ipopt(short_plans, name):
     plan = short_plans[name]
     g = plan.grid
-    oracle = ipopt_plan(g.s, g.curvature, g.curvature_rate, g.speed_limit, plan.params,
+    oracle = ipopt_plan(g.s, g.curvature, g.speed_limit, plan.params,
                         plan.epsilon, plan.heat_limit)
     assert oracle["status"] == "Solve_Succeeded"
-    mine = paper_model.objective(g.s, plan.v**2, plan.torque_left, plan.torque_right,
-                                 plan.params, plan.epsilon)
+    mine = paper_model.objective(g.s, plan.v**2, plan.torque_left[:-1],
+                                 plan.torque_right[:-1], plan.params, plan.epsilon)
     assert mine["objective"] <= oracle["objective"] * (1 + 1e-4)
     assert mine["objective"] == pytest.approx(oracle["objective"], rel=1e-4)
     # the optimum is flat in the objective, not in the profile: the speeds agree to 4 mm/s
@@ -147,9 +162,10 @@ def test_exact_power_model_on_short_route(short_route, short_plans):
     plan = plan_route(short_route, PAPER.replace("planner", epsilon=1.0))
     p = plan.params
     check_recomputed(plan, paper_residuals(plan))
-    p_l, p_r = paper_model.wheel_powers(plan.torque_left, plan.torque_right, plan.v,
-                                        plan.grid.curvature, p)
-    peak = max(np.abs(p_l).max(), np.abs(p_r).max())
+    g = plan.grid
+    peak = max(np.abs(pw).max() for k in (slice(None, -1), slice(1, None))
+               for pw in paper_model.wheel_powers(plan.torque_left[:-1], plan.torque_right[:-1],
+                                                  plan.v[k], g.curvature[k], p))
     assert peak <= p.motor.power_max * (1 + 1e-4)
     assert peak > 0.99 * p.motor.power_max
     assert plan.summary["max_motor_power_w"] == pytest.approx(peak, rel=1e-9)
@@ -166,28 +182,36 @@ def corner_plan():
 def test_sideslip_corner_plan_holds_the_paper_equations(corner_plan):
     plan = corner_plan
     p, g, sl = plan.params, plan.grid, plan.slip
-    res = paper_model.sideslip_residuals(plan.a, plan.v**2, plan.torque_left,
-                                         plan.torque_right, plan.nose_gear_force, g.curvature,
-                                         g.curvature_rate, sl.beta, sl.dbeta, sl.ddbeta, p)
+    kappa, kappa_rate, a, b = midpoint_data(plan)
+    res = paper_model.sideslip_residuals(a, b, plan.torque_left[:-1], plan.torque_right[:-1],
+                                         plan.nose_gear_force[:-1], kappa, kappa_rate,
+                                         sl.beta, sl.dbeta, sl.ddbeta, p)
     check_recomputed(plan, res)
-    # beta' and beta'' are the grid derivatives of beta
-    np.testing.assert_allclose(sl.dbeta[1:-1], (sl.beta[2:] - sl.beta[:-2])
-                               / (g.s[2:] - g.s[:-2]), atol=1e-9)
-    p_l, p_r = paper_model.wheel_powers(plan.torque_left, plan.torque_right, plan.v,
-                                        g.curvature, p)
-    assert max(np.abs(p_l).max(), np.abs(p_r).max()) <= p.motor.power_max * (1 + 1e-4)
+    # beta, beta' and beta'' on the intervals come from the node sideslip: the mean, the
+    # interval's slope, the difference of the neighbouring slopes over their midpoints' gap
+    beta, mid = plan.sideslip, 0.5 * (g.s[:-1] + g.s[1:])
+    slope = np.diff(beta) / g.ds
+    np.testing.assert_allclose(sl.beta, 0.5 * (beta[:-1] + beta[1:]), atol=1e-12)
+    np.testing.assert_allclose(sl.dbeta, slope, atol=1e-9)
+    np.testing.assert_allclose(sl.ddbeta[1:-1], (slope[2:] - slope[:-2]) / (mid[2:] - mid[:-2]),
+                               atol=1e-9)
+    peak = max(np.abs(pw).max() for k in (slice(None, -1), slice(1, None))
+               for pw in paper_model.wheel_powers(plan.torque_left[:-1], plan.torque_right[:-1],
+                                                  plan.v[k], g.curvature[k], p))
+    assert peak <= p.motor.power_max * (1 + 1e-4)
     # the corner is a real one: tight, driven with differential torque and sideslip
-    turn = np.abs(g.curvature) > 1 / 30
+    turn = np.abs(kappa) > 1 / 30
     assert turn.sum() > 5
-    assert plan.v[turn].max() <= p.planner.speed_limit_turn_90 * (1 + 1e-6)
-    assert np.abs(plan.torque_right - plan.torque_left)[turn].max() > 500.0
+    assert plan.v[np.abs(g.curvature) > 1 / 30].max() <= p.planner.speed_limit_turn_90 * (1 + 1e-6)
+    assert np.abs(plan.torque_right - plan.torque_left)[:-1][turn].max() > 500.0
     assert np.abs(sl.beta).max() > 0.01
     # steering from the linear nose tyre, eq. (4): F_yf = c_f (delta - phi) cos(delta)
     ac = p.aircraft
-    rho = g.curvature - sl.dbeta
+    rho = kappa - sl.dbeta
     phi = np.arctan((np.sin(sl.beta) + ac.nose_gear_x * rho) / np.cos(sl.beta))
-    np.testing.assert_allclose(ac.nose_cornering_stiffness * (plan.steering_angle - phi)
-                               * np.cos(plan.steering_angle), plan.nose_gear_force, atol=1e-6)
+    delta = plan.steering_angle[:-1]
+    np.testing.assert_allclose(ac.nose_cornering_stiffness * (delta - phi) * np.cos(delta),
+                               plan.nose_gear_force[:-1], atol=1e-6)
     assert plan.v.max() > 1.4 * p.planner.speed_limit_turn_90  # faster away from the turn
 
 

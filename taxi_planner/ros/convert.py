@@ -82,7 +82,8 @@ def setpoint_arrays(plan: Plan, period: float) -> dict[str, np.ndarray]:
     (the last point's is 0: the plan ends at rest when planner.end_speed is 0). The path and
     wheel joints are exact within each grid interval (constant acceleration, the time formula's
     assumption); the nose-gear angle and rate are a monotone C1 cubic (PCHIP) in time through
-    the grid's steering angles and its derivative.
+    the planned steering angles at the grid intervals' midpoints (the angle is held per
+    interval, plan.Plan) and its derivative.
     """
     from scipy.interpolate import PchipInterpolator
 
@@ -93,7 +94,9 @@ def setpoint_arrays(plan: Plan, period: float) -> dict[str, np.ndarray]:
     v = out["v"].copy()
     if plan.params.planner.end_speed == 0:
         v[-1] = 0.0  # the solver's last b is 0 to its tolerance (v about 1e-6 m/s)
-    steering = PchipInterpolator(plan.t, plan.steering_angle)  # C1 in time, no overshoot
+    t_mid = 0.5 * (plan.t[:-1] + plan.t[1:])
+    steering = PchipInterpolator(np.concatenate([[0.0], t_mid, [plan.t[-1]]]),
+                                 plan.steering_angle[np.r_[0, :plan.t.size]])  # C1, no overshoot
     delta, rate = steering(t), steering.derivative()(t)
     if v[-1] == 0:
         rate[-1] = 0.0

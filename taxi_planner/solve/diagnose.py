@@ -2,8 +2,9 @@
 
 An interval is steadily flyable if some speed up to its limit (the lower of its ends')
 satisfies every actuator bound with a = 0. The interval whose best speed still violates a
-bound most is reported by its midpoint, with the effort needed there. Routes that pass that test fail on dynamics or the heat budget. A heat
-budget is checked first: if the problem solves without it, the budget is the reason.
+bound most is reported by its midpoint, with the effort needed there. Routes that pass
+that test fail on dynamics or the heat budget. A heat budget is checked first: if the
+problem solves without it, the budget is the reason.
 """
 
 from __future__ import annotations
@@ -197,9 +198,9 @@ def diagnose_limits(grid: Grid, params: Params, sol, slip: Sideslip) -> str:
                 f"{np.rad2deg(ac.steering_angle_max):.0f} deg")
     if name == "steering_rate":
         rate = abs(step_rates(delta, dt)[i])
-        return (f"infeasible: {_node_place(grid, i + 1)} needs steering rate {np.rad2deg(rate):.0f} "
-                f"deg/s > aircraft.steering_rate_max = {np.rad2deg(ac.steering_rate_max):.0f} "
-                f"deg/s at {v[i + 1]:.1f} m/s")
+        return (f"infeasible: {_node_place(grid, i + 1)} needs steering rate "
+                f"{np.rad2deg(rate):.0f} deg/s > aircraft.steering_rate_max = "
+                f"{np.rad2deg(ac.steering_rate_max):.0f} deg/s at {v[i + 1]:.1f} m/s")
     jerk = abs(step_rates(sol.a, dt)[i])
-    return (f"infeasible: {_node_place(grid, i + 1)} needs jerk {jerk:.2f} m/s^3 > planner.jerk_max = "
-            f"{pl.jerk_max:g} m/s^3")
+    return (f"infeasible: {_node_place(grid, i + 1)} needs jerk {jerk:.2f} m/s^3 > "
+            f"planner.jerk_max = {pl.jerk_max:g} m/s^3")
