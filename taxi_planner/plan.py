@@ -14,7 +14,7 @@ import numpy as np
 
 from .errors import InfeasibleError, VerificationError
 from .model import vehicle as model
-from .model.flyability import reversals, step_rates
+from .model.flyability import reversal_rows, reversals, step_rates
 from .model.sideslip import initial_speeds, interval_sideslip, sideslip_from_speeds
 from .params import Params
 from .route.geometry import Grid
@@ -129,8 +129,13 @@ def solve_sequential(grid: Grid, params: Params):
       steering angle (4) linearised at the previous nose force and sideslip (the temperature
       rows from the first iterate within THERMAL_MARGIN of the limit on), and the rate
       limits (steering rate, jerk) against the tangent of the interval times at the previous
-      speeds (LimitRows; all elastic, accepted only with zero slack).
+      speeds (LimitRows; all elastic, accepted only with zero slack);
+    - zero effort reversals (flyability.reversals of F_yf and T_r - T_l): a reversal is not
+      a convex condition, so each iterate's reversals give rows that rule them out
+      (flyability.reversal_rows), kept for every later solve, and an iterate with a reversal
+      is not accepted.
     It stops when the objective changes by less than SEQ_TOL (relative), the slack is zero,
+    there is no reversal,
     (sideslip) eqs. (23)-(25) hold with the exact model to RESIDUAL_TOL and every limit holds
     when recomputed exactly (exact_limits); info reports the iterations and the last changes
     of the objective and of beta.
@@ -156,7 +161,7 @@ def solve_sequential(grid: Grid, params: Params):
     # the temperature rows enter once an iterate comes within THERMAL_MARGIN of the limit and
     # stay: an inactive constraint does not change a convex optimum, and it costs solve time
     thermal_on = False
-    calm = ({}, {})
+    reversal: tuple[dict, dict] = ({}, {})  # rows against reversals of F_yf, T_r - T_l
     info = {"iterations": 1, "objective_change": 0.0, "sideslip_change_rad": 0.0}
     for iteration in range(1, SEQ_MAX_ITER + 1):
         b_mid = 0.5 * (b_lin[:-1] + b_lin[1:])
@@ -166,9 +171,9 @@ def solve_sequential(grid: Grid, params: Params):
             force_hat = effort.efforts(a_hat, b_mid, lin)[:, 2]
         limits = limit_rows(grid, params, b_lin if b_hat is None else b_hat, force_hat, lin,
                             thermal=thermal_on)
-        limits = dataclasses.replace(limits, calm=tuple(
-            (np.array(sorted(c), dtype=int), np.array([c[k] for k in sorted(c)]))
-            for c in calm))
+        limits = dataclasses.replace(limits, reversal=tuple(
+            (np.array(sorted(r), dtype=int), np.array([r[k] for k in sorted(r)]))
+            for r in reversal))
         new = solve(grid, effort, params, pl.epsilon, pl.heat_limit,
                     tangent_at=b_hat if exact else None, elastic=elastic,
                     beta_hat=beta_lin if sideslip else None, beta_trust=trust, limits=limits)
@@ -200,7 +205,7 @@ def solve_sequential(grid: Grid, params: Params):
         thermal_on = thermal_on or (pl.thermal_limit == "temperature" and (
             exact_q["temperature"].max() > mo.temperature_max - THERMAL_MARGIN * (
                 mo.temperature_max - mo.ambient_temperature)))
-        zigzag = _add_calm_rows(calm, sol, params)
+        zigzag = _add_reversal_rows(reversal, sol, params)
         settled = sol.status == "optimal" and no_slack and consistent and within and not zigzag
         if settled and change <= SEQ_TOL:
             break
@@ -219,20 +224,16 @@ def solve_sequential(grid: Grid, params: Params):
     return dataclasses.replace(sol, solve_time=solve_time), slip, effort, info
 
 
-def _add_calm_rows(calm, sol, params) -> bool:
-    """Rows against the reversals of this iterate (F_yf, T_r - T_l); True if it has any."""
+def _add_reversal_rows(rows: tuple[dict, dict], sol, params: Params) -> bool:
+    """Adds this iterate's reversal rows (flyability.reversal_rows) of F_yf and T_r - T_l to
+    rows (kept from earlier iterates; a newer row on a step replaces an older one); True if
+    the iterate had any reversal."""
     found = False
-    for rows, x, bound in ((calm[0], sol.nose_force, params.aircraft.nose_force_max),
-                           (calm[1], sol.torque_r - sol.torque_l, params.motor.torque_max)):
-        step = np.diff(x) / bound
-        big = np.abs(step) > 0.1
-        flip = np.sign(step[:-1]) * np.sign(step[1:]) < 0
-        for j in np.flatnonzero(flip & big[:-1] & big[1:]):
-            found = True
-            if abs(step[j]) >= abs(step[j + 1]):
-                rows[int(j + 1)] = float(np.sign(step[j]))
-            else:
-                rows[int(j)] = float(np.sign(step[j + 1]))
+    for kept, x, bound in ((rows[0], sol.nose_force, params.aircraft.nose_force_max),
+                           (rows[1], sol.torque_r - sol.torque_l, params.motor.torque_max)):
+        new = reversal_rows(x, bound)
+        found = found or bool(new)
+        kept.update(new)
     return found
 
 

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import cvxpy as cp
 import numpy as np
 
+from ..model.flyability import REVERSAL_SHARE
 from ..model.vehicle import EffortMap, wheel_speed_factors
 from ..params import Params
 from ..route.geometry import Grid
@@ -37,7 +38,7 @@ VERBOSE = False
 BETA_MAX = 0.8  # rad, physical bound on a free sideslip
 BETA_TRUST = 0.2  # rad, trust region of a free sideslip around its linearisation point
 SOLVER_OPTS = dict(tol_gap_abs=1e-6, tol_gap_rel=1e-6, tol_feas=1e-7)
-CALM_SHARE = 0.1 * (1 - 1e-3)
+REVERSAL_ROW_SHARE = REVERSAL_SHARE * (1 - 1e-3)  # of the bound, a little inside the count's
 LIMIT_WEIGHT = 100.0  # exact L1 penalty per unit of slack on the issue-7 limits (scaled)
 
 
@@ -51,6 +52,9 @@ class LimitRows:
       (model.interval_time_tangent); needed by the rate limits.
     steering: (delta0, d_force, d_beta, d_dbeta, force0, beta0, dbeta0), eq. (4) linearised
       (model.steering_slopes), or None without steering limits.
+    reversal: ((steps, directions) of F_yf, (steps, directions) of T_r - T_l), the rows
+      d (x_k+1 - x_k) >= -10 % of the bound against reversals (model.flyability.reversal_rows,
+      collected by the sequential loop), or None.
     Every limit is elastic with its own slack at LIMIT_WEIGHT: each solve is feasible, and a
     plan is accepted only with zero slack; the slack says where a limit cannot be met.
     """
@@ -58,7 +62,7 @@ class LimitRows:
     thermal: tuple | None = None
     dt_tangent: tuple | None = None
     steering: tuple | None = None
-    calm: tuple | None = None
+    reversal: tuple | None = None
 
 
 @dataclass(frozen=True)
@@ -254,11 +258,14 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
         if ac.steering_rate_max is not None and limits.dt_tangent is not None and m > 1:
             cons.append(cp.abs(cp.diff(delta)) / (ac.steering_rate_max * gap0)
                         <= gap_rel + slack("steering_rate", m - 1))
-    if limits.calm is not None:
-        for x, (steps, dirs) in zip((f, tr - tl), limits.calm):
+    if limits.reversal is not None:
+        # d (x_k+1 - x_k) >= -10 % of the bound on the steps of earlier reversals
+        # (model.flyability.reversal_rows); scaled, the bound is 1
+        for name, x, (steps, dirs) in zip(("reversal_nose_force", "reversal_torque"),
+                                          (f, tr - tl), limits.reversal):
             if steps.size:
                 cons.append(cp.multiply(dirs, x[steps + 1] - x[steps])
-                            >= -CALM_SHARE - slack(f"calm{len(slack_vars)}", steps.size))
+                            >= -REVERSAL_ROW_SHARE - slack(name, steps.size))
     fuel = apu.idle_fuel_flow * travel_time + drive_fuel  # eq. (32)
     objective = epsilon * travel_time + (1 - epsilon) * fuel  # eq. (33)
     t_nominal = float(grid.s[-1] / v_ref)  # objective scale: the cost of a plan at v_ref

@@ -190,6 +190,11 @@ def diagnose_limits(grid: Grid, params: Params, sol, slip: Sideslip) -> str:
                 f"{_node_place(grid, i)} and reaches {temps[side].max():.1f} degC ({side} motor) "
                 f"at s = {grid.s[int(np.argmax(temps[side]))]:,.0f} m")
     i = int(np.argmax(arr))  # an interval (angle) or the interior node i + 1 (rates)
+    if name.startswith("reversal"):
+        what = "nose-gear force" if name.endswith("nose_force") else "differential torque"
+        return (f"infeasible: the {what} cannot be planned without a reversal (a step back of "
+                f"more than 10 % of its bound right after a step forward); the closest plan "
+                f"still needs one, {arr.max():.2f} of the bound beyond")
     delta = steering_angle(sol.nose_force, interval_curvature(grid.s, grid.curvature)[0],
                            slip, ac)
     if name == "steering_angle":
