@@ -117,11 +117,21 @@ def test_short_route_recomputed(short_plans, name):
     assert np.all(np.abs(plan.torque_right[:-1]) <= line + 1e-5 * mo.torque_max)
 
 
-def test_short_route_time_optimal_matches_toppra(short_plans):
+def test_short_route_time_optimal_matches_toppra(short_route, short_plans):
+    """TOPP-RA checks its constraints at the grid nodes; the planner holds each torque over
+    its interval within the power line at both ends' speeds, which is exact for the held
+    torque but costs time where the line binds on long intervals: the planner is slower by a
+    first-order grid error (observed +4.0e-3 at the 20 m straights, +2.2e-3 at 10 m, +1.2e-3
+    at 5 m, while TOPP-RA's time moves by 1e-4) and never faster."""
     plan = short_plans["T"]
     t_toppra, _ = toppra_time(plan.grid, plan.params)
-    # observed agreement: 7.3e-4 with mu_R 0.01253, 1.1e-3 with the Table II mu_R of 0.02
-    assert plan.summary["travel_time_s"] == pytest.approx(t_toppra, rel=1.5e-3)
+    gap = plan.summary["travel_time_s"] / t_toppra - 1
+    assert 0 < gap < 5e-3
+    fine = plan_route(short_route, plan.params.replace("planner", ds_straight=10.0))
+    t_fine, _ = toppra_time(fine.grid, fine.params)
+    gap_fine = fine.summary["travel_time_s"] / t_fine - 1
+    assert 0 < gap_fine < 0.65 * gap  # halves with the grid step: a grid error
+    assert t_fine == pytest.approx(t_toppra, rel=5e-4)
     # the line is active on the straights: full power line or full torque is used
     mo = plan.params.motor
     line = paper_model.power_line(plan.v**2, plan.params)
