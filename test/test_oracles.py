@@ -58,16 +58,22 @@ def test_paper_efforts_reproduce_the_plan(line_plans):
         np.testing.assert_allclose(e[:, 2], plan.held("nose_gear_force"), atol=1e-6 * weight)
 
 
-def test_time_optimal_matches_toppra(line_plans):
-    """T against TOPP-RA on the same grid. The two discretisations differ slightly (toppra's
-    constraints at the nodes, the planner's efforts held per interval); observed before the
-    staggered scheme: +0.041 % on the reference
-    route before the Table II fit, +0.091 % on the fitted one (5,592 m, mu_R = 0.02). A torque
-    bound 5 % low or a power line 5 % steeper moves it by 0.2 %."""
+def test_time_optimal_matches_toppra(reference_route, line_plans):
+    """T against TOPP-RA on the same grid. TOPP-RA checks its constraints at the nodes; the
+    planner holds each torque over its interval within the power line at both ends' speeds
+    (exact for the held torque), which costs time where the line binds on the 20 m straight
+    intervals: a first-order grid error, +0.30 % at the default grid, +0.17 % at 10 m and
+    +0.09 % at 5 m straights (observed), never faster. So the check runs at 5 m, where a
+    torque bound 5 % low or a power line 5 % steeper (+0.2 %) is caught."""
     plan = line_plans["T"]
-    t_toppra, v_toppra = toppra_time(plan.grid, plan.params)
-    assert plan.summary["travel_time_s"] == pytest.approx(t_toppra, rel=1e-3)
-    assert np.abs(plan.v - v_toppra).max() < 0.02 * plan.v.max()
+    t_toppra, _ = toppra_time(plan.grid, plan.params)
+    gap = plan.summary["travel_time_s"] / t_toppra - 1
+    assert 0 < gap < 4e-3
+    fine = plan_route(reference_route, plan.params.replace("planner", ds_straight=5.0))
+    t_fine, v_fine = toppra_time(fine.grid, fine.params)
+    gap_fine = fine.summary["travel_time_s"] / t_fine - 1
+    assert 0 < gap_fine < min(1e-3, 0.4 * gap)  # shrinks with the grid step
+    assert np.abs(fine.v - v_fine).max() < 0.02 * fine.v.max()
 
 
 @pytest.mark.parametrize("name", ["C", "HC", "HT"])

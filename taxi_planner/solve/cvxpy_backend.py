@@ -35,6 +35,7 @@ VERBOSE = False
 # Clarabel's 1e-8 defaults sit at the edge of double precision for this problem: the
 # residuals reach 1e-11, then the duality gap stalls between 1e-8 and 1e-6 on round-off.
 # A 1e-6 relative gap is met reliably; every answer is verified independently anyway.
+SMOOTHING = 1e-5  # weight of the total variation of a (s^2/m) in the scaled objective
 BETA_MAX = 0.8  # rad, physical bound on a free sideslip
 BETA_TRUST = 0.2  # rad, trust region of a free sideslip around its linearisation point
 SOLVER_OPTS = dict(tol_gap_abs=1e-6, tol_gap_rel=1e-6, tol_feas=1e-7)
@@ -272,7 +273,12 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     cost_scale = (epsilon + (1 - epsilon) * apu.idle_fuel_flow) * t_nominal
     penalty = elastic * cp.sum(sigma) if elastic is not None else 0.0
     penalty = penalty + LIMIT_WEIGHT * sum(cp.sum(v) for v in slack_vars.values())
-    problem = cp.Problem(cp.Minimize(objective / cost_scale + penalty), cons)
+    # The efforts see b through the interval means and the accelerations; an alternating b
+    # under a binding midpoint bound (the nose-gear force in a tight arc) is seen by the time
+    # only at second order, so the solver's tolerance leaves it in a (chatter of the torque
+    # sum); a tiny total-variation term on a picks the smooth optimum.
+    smoothing = SMOOTHING * cp.norm1(cp.diff(a)) if m > 1 else 0.0
+    problem = cp.Problem(cp.Minimize(objective / cost_scale + smoothing + penalty), cons)
     try:
         with warnings.catch_warnings():  # the status is handled below; no stray warnings
             warnings.simplefilter("ignore", UserWarning)
