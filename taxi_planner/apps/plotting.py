@@ -12,20 +12,22 @@ from ..plan import Plan  # noqa: E402
 
 
 def plot_plan(plan: Plan, path: str) -> None:
-    """Speed and limit, T_avg / T_diff, F_yf, steering angle and rate; saved as PNG."""
+    """Speed and limit, T_avg / T_diff, F_yf, steering angle and rate; saved as PNG. The
+    efforts and the steering angle are drawn as held over their intervals (steps)."""
     s = plan.grid.s
     fig, axes = plt.subplots(5, 1, figsize=(10, 12), sharex=True)
     axes[0].plot(s, plan.v, label="v")
     axes[0].plot(s, plan.grid.speed_limit, "--", label="limit")
     axes[0].set_ylabel("speed [m/s]")
-    axes[1].plot(s, 0.5 * (plan.torque_left + plan.torque_right) / 1e3, label="T_avg")
-    axes[1].plot(s, (plan.torque_right - plan.torque_left) / 1e3, label="T_diff")
+    held = dict(drawstyle="steps-post")
+    axes[1].plot(s, 0.5 * (plan.torque_left + plan.torque_right) / 1e3, label="T_avg", **held)
+    axes[1].plot(s, (plan.torque_right - plan.torque_left) / 1e3, label="T_diff", **held)
     axes[1].set_ylabel("torque [kN m]")
-    axes[2].plot(s, plan.nose_gear_force / 1e3)
+    axes[2].plot(s, plan.nose_gear_force / 1e3, **held)
     axes[2].axhline(plan.params.aircraft.nose_force_max / 1e3, ls="--", c="k", lw=0.8)
     axes[2].axhline(-plan.params.aircraft.nose_force_max / 1e3, ls="--", c="k", lw=0.8)
     axes[2].set_ylabel("F_yf [kN]")
-    axes[3].plot(s, np.rad2deg(plan.steering_angle))
+    axes[3].plot(s, np.rad2deg(plan.steering_angle), **held)
     axes[3].set_ylabel("delta [deg]")
     axes[4].plot(s, np.rad2deg(plan.steering_rate))
     axes[4].set_ylabel("d delta/dt [deg/s]")
