@@ -161,7 +161,7 @@ def solve_sequential(grid: Grid, params: Params):
     # the temperature rows enter once an iterate comes within THERMAL_MARGIN of the limit and
     # stay: an inactive constraint does not change a convex optimum, and it costs solve time
     thermal_on = False
-    reversal: tuple[dict, dict] = ({}, {})  # rows against reversals of F_yf, T_r - T_l
+    reversal: tuple[set, set] = (set(), set())  # rows against reversals of F_yf, T_r - T_l
     info = {"iterations": 1, "objective_change": 0.0, "sideslip_change_rad": 0.0}
     for iteration in range(1, SEQ_MAX_ITER + 1):
         b_mid = 0.5 * (b_lin[:-1] + b_lin[1:])
@@ -172,7 +172,7 @@ def solve_sequential(grid: Grid, params: Params):
         limits = limit_rows(grid, params, b_lin if b_hat is None else b_hat, force_hat, lin,
                             thermal=thermal_on)
         limits = dataclasses.replace(limits, reversal=tuple(
-            (np.array(sorted(r), dtype=int), np.array([r[k] for k in sorted(r)]))
+            (np.array([k for k, _ in sorted(r)], dtype=int), np.array([d for _, d in sorted(r)]))
             for r in reversal))
         new = solve(grid, effort, params, pl.epsilon, pl.heat_limit,
                     tangent_at=b_hat if exact else None, elastic=elastic,
@@ -224,10 +224,11 @@ def solve_sequential(grid: Grid, params: Params):
     return dataclasses.replace(sol, solve_time=solve_time), slip, effort, info
 
 
-def _add_reversal_rows(rows: tuple[dict, dict], sol, params: Params) -> bool:
+def _add_reversal_rows(rows: tuple[set, set], sol, params: Params) -> bool:
     """Adds this iterate's reversal rows (flyability.reversal_rows) of F_yf and T_r - T_l to
-    rows (kept from earlier iterates; a newer row on a step replaces an older one); True if
-    the iterate had any reversal."""
+    rows, kept from earlier iterates: rows only accumulate (a step with rows in both
+    directions is held within 10 % of the bound), so the loop cannot cycle between them;
+    True if the iterate had any reversal."""
     found = False
     for kept, x, bound in ((rows[0], sol.nose_force, params.aircraft.nose_force_max),
                            (rows[1], sol.torque_r - sol.torque_l, params.motor.torque_max)):

@@ -25,6 +25,27 @@ def test_reversals_count_only_big_sign_flips():
     assert reversals(np.array([0.0, 5, 10, 5, 0]), bound) == 1  # one peak
 
 
+def test_reversal_rows_rule_out_the_reversals_they_come_from():
+    """Each row d (x_k+1 - x_k) >= -10 % of the bound is broken by the signal it comes from,
+    and a signal that keeps every row has no reversal at those steps."""
+    from taxi_planner.model.flyability import reversal_rows, reversal_steps
+
+    bound = 10.0
+    x = np.array([0.0, 5, 2, 6, 6, 1, 1, 3, 0])
+    rows = reversal_rows(x, bound)
+    assert set(reversal_steps(x, bound).tolist()) == {0, 1, 6}
+    step = np.diff(x)
+    for k, d in rows:
+        assert d * step[k] < -0.1 * bound  # broken by x: the row is informative
+    # the smaller step of each reversal is the one held
+    assert rows == {(1, 1.0), (6, -1.0)}
+    # holding the rows' steps within the share removes every reversal
+    y = x.copy()
+    for k in sorted({k for k, _ in rows}):
+        y[k + 1:] -= step[k]
+    assert reversals(y, bound) == 0
+
+
 def test_temperature_recursion_matches_an_ode_solver():
     """model.temperature solves eq. (13) exactly per interval for the torque held over it;
     an independent adaptive integration of the same heating agrees."""

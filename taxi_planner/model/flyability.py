@@ -25,18 +25,18 @@ def reversals(x: np.ndarray, bound: float) -> int:
     return int(reversal_steps(x, bound).size)
 
 
-def reversal_rows(x: np.ndarray, bound: float) -> dict[int, float]:
-    """Linear rows that rule out the reversals of x: {step k: direction d} for the row
+def reversal_rows(x: np.ndarray, bound: float) -> set[tuple[int, float]]:
+    """Linear rows that rule out the reversals of x: pairs (step k, direction d) for the row
     d (x_k+1 - x_k) >= -10 % of bound. Of each reversal's two steps the smaller one gets the
     row, held against the larger one's direction: the reversal becomes a step and a plateau
     (or a small step back), and nothing else is asked of the signal."""
     step = np.diff(x)
-    rows = {}
+    rows = set()
     for j in reversal_steps(x, bound):
         if abs(step[j]) >= abs(step[j + 1]):
-            rows[int(j + 1)] = float(np.sign(step[j]))
+            rows.add((int(j + 1), float(np.sign(step[j]))))
         else:
-            rows[int(j)] = float(np.sign(step[j + 1]))
+            rows.add((int(j), float(np.sign(step[j + 1]))))
     return rows
 
 
