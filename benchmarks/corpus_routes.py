@@ -4,9 +4,13 @@ Routes: ../shared/data/routes (6, FlightGear groundnets), ../shared/data/routes_
 taxiway graphs) and the reference route, each planned with `plan_route` and default Params
 (what `taxi-plan plan ROUTE` does). Prints a markdown table (route, outcome, length, points,
 smallest fillet R, max deviation, pushback left out, travel time, fuel, wall time) and the
-counts; `--json FILE` also writes the records. `--prepare-only` stops after route
-preparation (fast); `--shard K/N` runs every N-th route from the K-th (K = 0..N-1), for
-parallel runs. Run: `.venv/bin/python benchmarks/corpus_routes.py [--only PATTERN]`.
+counts, and for every plan its flyability as rechecked after the solve: max motor temperature by
+the exact recursion (13), max steering angle and rate, max jerk, and the effort reversals of
+F_yf / T_r - T_l (a plan is `flyable` with zero reversals; the other limits are enforced, so a
+plan over one of them is a verification error). `--json FILE` also writes the records.
+`--prepare-only` stops after route preparation (fast); `--shard K/N` runs every N-th route
+from the K-th (K = 0..N-1), for parallel runs.
+Run: `.venv/bin/python benchmarks/corpus_routes.py [--only PATTERN]`.
 """
 
 from __future__ import annotations
@@ -50,10 +54,18 @@ def run_one(spec: str, params: Params, prepare_only: bool) -> dict:
                    pushback_m=sum(prepared.pushback_left_out_m.values()))
         if not prepare_only:
             plan = plan_route(route, params)
-            rec.update(travel_time_s=plan.summary["travel_time_s"],
-                       fuel_kg=plan.summary["fuel_kg"],
-                       iterations=plan.summary["iterations"])
-        rec["outcome"] = "prepared" if prepare_only else "plan"
+            su = plan.summary
+            rev = su["reversals"]
+            rec.update(travel_time_s=su["travel_time_s"], fuel_kg=su["fuel_kg"],
+                       iterations=su["iterations"],
+                       max_temp_c=max(su["max_motor_temperature_c"].values()),
+                       max_steer_deg=su["max_steering_angle_deg"],
+                       max_steer_rate_deg_s=su["max_steering_rate_deg_s"],
+                       max_jerk=su["max_jerk_mps3"],
+                       reversals=f"{rev['nose_gear_force']} / {rev['differential_torque']}")
+            flyable = rev["nose_gear_force"] == 0 and rev["differential_torque"] == 0
+        rec["outcome"] = ("prepared" if prepare_only
+                          else "plan, flyable" if flyable else "plan, zig-zag")
     except (InputError, InfeasibleError, VerificationError) as exc:
         rec.update(outcome=OUTCOME[type(exc)], reason=str(exc))
     rec["wall_s"] = time.perf_counter() - started
@@ -75,8 +87,9 @@ def main() -> None:
     print(f"machine: {platform.processor() or platform.machine()}, "
           f"Python {platform.python_version()}")
     print("| route | outcome | length [m] | points | min R [m] | max dev [m] | pushback [m] "
-          "| time [s] | fuel [kg] | wall [s] |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+          "| time [s] | fuel [kg] | max temp. [degC] | max steer [deg] | max steer rate [deg/s] "
+          "| max jerk [m/s^3] | reversals F_yf / T_diff | wall [s] |")
+    print("|---" * 15 + "|")
     records = []
     for spec in corpus(args.only, args.shard):
         r = run_one(spec, params, args.prepare_only)
@@ -85,7 +98,9 @@ def main() -> None:
               f"{fmt(r.get('points'), 'd')} | {fmt(r.get('min_radius_m'), '.1f')} | "
               f"{fmt(r.get('max_deviation_m'), '.2f')} | {fmt(r.get('pushback_m'), '.0f')} | "
               f"{fmt(r.get('travel_time_s'), '.1f')} | {fmt(r.get('fuel_kg'), '.3f')} | "
-              f"{r['wall_s']:.1f} |", flush=True)
+              f"{fmt(r.get('max_temp_c'), '.1f')} | {fmt(r.get('max_steer_deg'), '.1f')} | "
+              f"{fmt(r.get('max_steer_rate_deg_s'), '.1f')} | {fmt(r.get('max_jerk'), '.2f')} | "
+              f"{r.get('reversals', '')} | {r['wall_s']:.1f} |", flush=True)
     counts = Counter(r["outcome"] for r in records)
     print("\ncounts: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))
           + f" of {len(records)}")
