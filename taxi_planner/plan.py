@@ -21,7 +21,12 @@ from .route.geometry import Grid
 from .route.load import RouteInput
 from .route.prepare import prepare_route
 from .solve.cvxpy_backend import BETA_TRUST, LimitRows, solve
-from .solve.diagnose import diagnose_infeasible, diagnose_limits, diagnose_slack
+from .solve.diagnose import (
+    diagnose_infeasible,
+    diagnose_limits,
+    diagnose_slack,
+    diagnose_solver_error,
+)
 
 REL_TOL = 1e-4  # recomputed time / fuel / heat vs the solver's epigraph values
 BOUND_TOL = 1e-5  # relative slack allowed on bounds
@@ -94,6 +99,10 @@ def plan_on_grid(grid: Grid, params: Params, started: float | None = None) -> Pl
         raise InfeasibleError(diagnose_slack(grid, effort, params, sol))
     if sol.status == "optimal" and _limit_slack(sol) > SLACK_TOL:
         raise InfeasibleError(diagnose_limits(grid, params, sol, slip))
+    if sol.status == "solver_error":  # numerical trouble: an infeasible problem is diagnosed
+        reason = diagnose_solver_error(grid, effort, params)
+        if reason is not None:
+            raise InfeasibleError(reason)
     if sol.status != "optimal":
         raise VerificationError(f"solver stopped with status {sol.status}; no plan published")
     plan = _post_process(grid, params, slip, sol)

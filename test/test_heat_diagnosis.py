@@ -1,12 +1,61 @@
-"""A binding heat budget is named as the reason, not a local limit (issue 8, item 6)."""
+"""A binding heat budget is named as the reason, not a local limit (issue 8, item 6), for the
+time and the fuel objective, and also when the solver fails numerically (solver_error)."""
 
+import dataclasses
+
+import pytest
+
+from taxi_planner import plan as plan_module
 from taxi_planner.apps.cli import main
 
+KM = "x,y\n0,0\n400,0\n400,300\n700,300\n"
 
-def test_binding_heat_budget_is_the_diagnosis(tmp_path, capsys):
+
+@pytest.fixture()
+def km(tmp_path):
     route = tmp_path / "km.csv"
-    route.write_text("x,y\n0,0\n400,0\n400,300\n700,300\n")
-    assert main(["plan", str(route), "--epsilon", "1", "--heat-limit", "1e9"]) == 3
+    route.write_text(KM)
+    return str(route)
+
+
+def test_binding_heat_budget_is_the_diagnosis(km, capsys):
+    assert main(["plan", km, "--epsilon", "1", "--heat-limit", "1e9"]) == 3
     err = capsys.readouterr().err
     assert "planner.heat_limit = 1e+09" in err and "nose-gear" not in err
-    assert main(["plan", str(route), "--epsilon", "1", "--heat-limit", "3e9"]) == 0
+    # a looser budget that still binds (the free plan uses 1.47e10) plans; 3e9, which planned
+    # before issue 7's limits, now ends in a nose-gear diagnosis of the sideslip loop
+    assert main(["plan", km, "--epsilon", "1", "--heat-limit", "4e9"]) == 0
+    assert "heat L/R 4e+09 / 4e+09" in capsys.readouterr().out
+
+
+def test_binding_heat_budget_is_the_diagnosis_for_the_fuel_objective(km, capsys):
+    assert main(["plan", km, "--epsilon", "0", "--heat-limit", "1e9"]) == 3
+    err = capsys.readouterr().err
+    assert "planner.heat_limit = 1e+09" in err and "nose-gear" not in err
+
+
+@pytest.fixture()
+def fuel_solve_fails(monkeypatch):
+    """Clarabel's numerical failure on the fuel objective (seen with epsilon = 0 and an
+    infeasible heat budget): the planner's solves at epsilon 0 report solver_error; the
+    diagnosis's own solves are left alone."""
+    real = plan_module.solve
+
+    def failing(grid, effort, params, epsilon, *args, **kwargs):
+        sol = real(grid, effort, params, epsilon, *args, **kwargs)
+        return dataclasses.replace(sol, status="solver_error") if epsilon == 0 else sol
+
+    monkeypatch.setattr(plan_module, "solve", failing)
+
+
+def test_solver_error_on_an_infeasible_heat_budget_is_diagnosed(tmp_path, capsys,
+                                                                fuel_solve_fails):
+    route = tmp_path / "line.csv"
+    route.write_text("x,y\n0,0\n1000,0\n")
+    args = ["plan", str(route), "--epsilon", "0", "--cornering-model", "paper"]
+    assert main([*args, "--heat-limit", "1e9"]) == 3
+    err = capsys.readouterr().err
+    assert "planner.heat_limit = 1e+09" in err and "solver_error" not in err
+    # a feasible problem: the failure is numerical, not the route's (verification, exit 4)
+    assert main([*args, "--heat-limit", "1e10"]) == 4
+    assert "solver_error" in capsys.readouterr().err

@@ -101,6 +101,27 @@ def diagnose_infeasible(grid: Grid, effort: EffortMap, params: Params, status: s
             f"{pl.start_speed} m/s to {pl.end_speed} m/s")
 
 
+def diagnose_solver_error(grid: Grid, effort: EffortMap, params: Params) -> str | None:
+    """After a numerical failure (status solver_error): the diagnosis if the problem is
+    infeasible, None if it is not (then the failure is numerical, not the route's).
+
+    The feasible set does not depend on the objective weight epsilon, so the same constraints
+    are solved again with another weight (the time objective, or a mix if epsilon was 1 already);
+    a free-sideslip map elastic and within |beta| <= BETA_MAX, as in _without_heat_limit (effort
+    bounds soft, the heat budget hard). An infeasible answer there is diagnosed as infeasible.
+    """
+    pl = params.planner
+    other = 1.0 if pl.epsilon < 1.0 else 0.5
+    if effort.D_beta is None:
+        check = solve(grid, effort, params, other, pl.heat_limit)
+    else:
+        check = solve(grid, effort, params, other, pl.heat_limit, elastic=1.0,
+                      beta_hat=np.zeros(grid.n_points), beta_trust=BETA_MAX)
+    if check.status in ("infeasible", "infeasible_inaccurate"):
+        return diagnose_infeasible(grid, effort, params, check.status)
+    return None
+
+
 def _without_heat_limit(grid: Grid, effort: EffortMap, params: Params, sol=None):
     """The heat-free solution if dropping the heat budget makes the problem solvable, else None.
 
