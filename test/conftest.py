@@ -1,8 +1,11 @@
-"""Shared fixtures: reference-route plans are solved once per test session."""
+"""Shared fixtures: reference-route plans are solved once per test session (per xdist
+worker), and each test process gets its own block of DDS domain ids."""
 
 from __future__ import annotations
 
+import os
 import sys
+import zlib
 from pathlib import Path
 
 import pytest
@@ -13,6 +16,28 @@ from taxi_planner.apps.table2 import HEAT_LIMIT_HT, ROLLING_COEFFICIENT, paper_s
 from taxi_planner.params import Params  # noqa: E402
 from taxi_planner.plan import plan_route  # noqa: E402
 from taxi_planner.route.load import load_route  # noqa: E402
+
+# DDS domains: each test process (an xdist worker, or the one pytest process) owns a block of
+# DOMAIN_SLOTS ids, disjoint from the other workers' of the same run; the run's window is
+# placed by its id (random across runs). Ids stay below 150: taxi-demo takes 150 + pid % 80.
+DOMAIN_SLOTS = 8
+DOMAIN_TOP = 149
+_WORKER = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
+_WORKERS = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+_RUN = os.environ.get("PYTEST_XDIST_TESTRUNUID", str(os.getpid()))
+_WINDOW = _WORKERS * DOMAIN_SLOTS
+_FIRST = 1 + zlib.crc32(_RUN.encode()) % max(DOMAIN_TOP - _WINDOW, 1)
+
+
+def ros_domain(slot: int = 0) -> int:
+    """This test process's DDS domain id number `slot` (0 <= slot < DOMAIN_SLOTS); one slot per
+    test module that talks DDS, so that a module's lingering processes cannot reach the next."""
+    if not 0 <= slot < DOMAIN_SLOTS:
+        raise ValueError(f"domain slot {slot} is outside 0..{DOMAIN_SLOTS - 1}")
+    return _FIRST + int(_WORKER.removeprefix("gw")) * DOMAIN_SLOTS + slot
+
+
+os.environ["ROS_DOMAIN_ID"] = str(ros_domain(0))  # the default for anything not given one
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 

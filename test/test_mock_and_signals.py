@@ -12,6 +12,7 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy", reason="ROS 2 wheels (the [ros] extra) not installed")
 
+from conftest import ros_domain  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
@@ -40,7 +41,7 @@ class Loop:
 
     def __init__(self, planner_overrides=None, mock_overrides=()):
         self.ctx = rclpy.context.Context()
-        rclpy.init(context=self.ctx, domain_id=60 + os.getpid() % 40)
+        rclpy.init(context=self.ctx, domain_id=ros_domain(3))
         self.nodes = []
         if planner_overrides is not None:
             self.nodes.append(PlannerNode(context=self.ctx, parameter_overrides=planner_overrides))
@@ -175,7 +176,7 @@ def test_mock_reports_divergence(km_plan):
 
 def test_planner_script_ros_args_and_sigint():
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               ROS_DOMAIN_ID=str(20 + os.getpid() % 40), PYTHONUNBUFFERED="1")
+               ROS_DOMAIN_ID=str(ros_domain(4)), PYTHONUNBUFFERED="1")
     proc = subprocess.Popen(
         [str(Path(sys.executable).parent / "planner"), "--ros-args", "-p", "output_period:=0.25",
          "-p", "aircraft.mass:=70000"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,

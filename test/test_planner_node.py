@@ -10,6 +10,7 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy", reason="ROS 2 wheels (the [ros] extra) not installed")
 
+from conftest import ros_domain  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from lifecycle_msgs.msg import State  # noqa: E402
 from nav_msgs.msg import Path  # noqa: E402
@@ -40,9 +41,9 @@ KM = RouteInput(np.array([0.0, 400.0, 400.0, 700.0]), np.array([0.0, 0.0, 300.0,
 class Ros:
     """A planner and a probe node on a private domain; `got` collects what the probe hears."""
 
-    def __init__(self, overrides=()):
+    def __init__(self, overrides=(), domain_slot=1):
         self.ctx = rclpy.context.Context()
-        rclpy.init(context=self.ctx, domain_id=100 + os.getpid() % 100)
+        rclpy.init(context=self.ctx, domain_id=ros_domain(domain_slot))
         self.ex = SingleThreadedExecutor(context=self.ctx)
         self.probe = rclpy.create_node("probe", context=self.ctx)
         self.ex.add_node(self.probe)

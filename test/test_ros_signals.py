@@ -25,6 +25,7 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy", reason="ROS 2 wheels (the [ros] extra) not installed")
 
+from conftest import ros_domain  # noqa: E402
 from nav_msgs.msg import Path as PathMsg  # noqa: E402
 from std_msgs.msg import Header  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory  # noqa: E402
@@ -99,7 +100,7 @@ def _run_tries(argv, max_delay, env, seed, after=None, after_delay=1.0):
 @pytest.fixture()
 def domain():
     """A private domain with latched topics published from this process while tries run."""
-    domain_id = 170 + os.getpid() % 60
+    domain_id = ros_domain(5)
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED="1")
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
