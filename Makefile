@@ -15,10 +15,12 @@ $(STAMP): setup.py package.xml
 demo: $(STAMP)
 	$(BIN)/taxi-demo --route reference
 
+# pytest-xdist: TEST_JOBS processes (default 2), each test file whole in one of them (its module
+# fixtures, such as the batch tests' Ray, start once) and on its own DDS domains (test/conftest.py)
 test: $(STAMP)
 	$(BIN)/ruff check taxi_planner test benchmarks launch
 	$(BIN)/lint-imports
-	$(BIN)/python -m pytest -q test
+	$(BIN)/python -m pytest -q -n $(or $(TEST_JOBS),2) --dist loadfile --durations=25 test
 
 lint: $(STAMP)
 	$(BIN)/ruff check taxi_planner test benchmarks launch

@@ -27,7 +27,8 @@ setup(
     ],
     extras_require={
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
-        "test": ["pytest", "hypothesis", "toppra", "casadi", "mutmut", "ruff", "import-linter"],
+        "test": ["pytest", "pytest-xdist", "hypothesis", "toppra", "casadi", "mutmut", "ruff",
+                 "import-linter"],
         "batch": ["ray", "pyarrow"],
     },
     zip_safe=True,
