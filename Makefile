@@ -20,7 +20,7 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check taxi_planner test benchmarks launch
 	$(BIN)/lint-imports
-	$(BIN)/python -m pytest -q -n $(or $(TEST_JOBS),2) --dist loadfile --durations=25 test
+	$(BIN)/python -m pytest -q -n $(or $(TEST_JOBS),2) --dist loadfile --no-loadscope-reorder --durations=25 test
 
 lint: $(STAMP)
 	$(BIN)/ruff check taxi_planner test benchmarks launch

@@ -83,3 +83,15 @@ def plan_HT(reference_route):
 @pytest.fixture(scope="session")
 def plan_HC(reference_route):
     return _plan(reference_route, 0.0, HEAT_LIMIT_HT)
+
+
+# `make test` runs the files on pytest-xdist workers in collection order (--dist loadfile
+# --no-loadscope-reorder); the longest files (measured with --durations) go first, so that
+# none of them starts last while the other worker idles
+LONGEST_FIRST = ("test_real_routes.py", "test_batch.py", "test_ros_signals.py", "test_cli.py",
+                 "test_closed_loop.py", "test_flyability.py", "test_oracles.py", "test_demo.py")
+
+
+def pytest_collection_modifyitems(items):
+    rank = {name: k for k, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: file order kept
