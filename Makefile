@@ -16,11 +16,14 @@ demo: $(STAMP)
 	$(BIN)/taxi-demo --route reference
 
 # pytest-xdist: TEST_JOBS processes (default 2), each test file whole in one of them (its module
-# fixtures, such as the batch tests' Ray, start once) and on its own DDS domains (test/conftest.py)
+# fixtures, such as the batch tests' Ray, start once) and on its own DDS domains (test/conftest.py).
+# The SIGINT tests time each exit against 1 s, so they run afterwards, alone on the machine.
+SIGNALS := test/test_ros_signals.py
 test: $(STAMP)
 	$(BIN)/ruff check taxi_planner test benchmarks launch
 	$(BIN)/lint-imports
-	$(BIN)/python -m pytest -q -n $(or $(TEST_JOBS),2) --dist loadfile --no-loadscope-reorder --durations=25 test
+	$(BIN)/python -m pytest -q -n $(or $(TEST_JOBS),2) --dist loadfile --no-loadscope-reorder --durations=25 --ignore=$(SIGNALS) test
+	$(BIN)/python -m pytest -q $(SIGNALS)
 
 lint: $(STAMP)
 	$(BIN)/ruff check taxi_planner test benchmarks launch
