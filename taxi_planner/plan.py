@@ -446,9 +446,9 @@ def resample(plan: Plan, period: float) -> dict[str, np.ndarray]:
 
     Within each interval the acceleration is constant (the same assumption as the time
     formula), so s(t) and v(t) are exact; the torques and the nose-gear force are held over
-    their interval, as planned (zero-order hold); the steering angle runs linearly in time
-    between the intervals' midpoints (the rate that the steering rate limit bounds), flat
-    before the first and after the last; the sideslip and the path are interpolated in s.
+    their interval, as planned (zero-order hold); the steering angle follows
+    blended_steering through the intervals' midpoints, flat before the first and after the
+    last; the sideslip and the path are interpolated in s.
     """
     if not period > 0:
         raise ValueError("period must be positive")
@@ -462,17 +462,40 @@ def resample(plan: Plan, period: float) -> dict[str, np.ndarray]:
     out = {"t": t_out, "s": s, "v": v, "a": acc}
     for key in ("torque_left", "torque_right", "nose_gear_force"):
         out[key] = getattr(plan, key)[k]
-    t_mid, delta = 0.5 * (plan.t[:-1] + plan.t[1:]), plan.held("steering_angle")
-    out["steering_angle"] = np.interp(t_out, t_mid, delta)
-    j = np.clip(np.searchsorted(t_mid, t_out, side="right") - 1, 0, max(t_mid.size - 2, 0))
-    rate = np.diff(delta) / np.diff(t_mid) if t_mid.size > 1 else np.zeros(1)
-    inside = (t_out >= t_mid[0]) & (t_out < t_mid[-1])
-    out["steering_rate"] = np.where(inside, rate[np.minimum(j, rate.size - 1)], 0.0)
+    delta = plan.held("steering_angle")
+    knots = np.concatenate([[0.0], 0.5 * (plan.t[:-1] + plan.t[1:]), [plan.t[-1]]])
+    out["steering_angle"], out["steering_rate"] = blended_steering(
+        knots, np.concatenate([delta[:1], delta, delta[-1:]]), t_out)
     out["sideslip"] = np.interp(s, plan.grid.s, plan.sideslip)
     out["heading"] = np.interp(s, plan.grid.s, plan.grid.heading)
     out["x"] = np.interp(s, plan.grid.s, plan.grid.x)
     out["y"] = np.interp(s, plan.grid.s, plan.grid.y)
     return out
+
+
+def blended_steering(knots: np.ndarray, angle: np.ndarray, t: np.ndarray):
+    """Steering angle (rad) and rate (rad/s) at times t (s): the lines between the knots
+    (t, angle), each corner rounded by a parabola over +-h around its knot, h half the shorter
+    of the two segments there. C1 (a rate without jumps, for a controller), and the rate runs
+    linearly from one segment's slope to the next, so it never exceeds the larger of the two:
+    the steps that the steering rate limit bounds (plan.verify). The angle stays between the
+    two lines, within |change of slope| h / 4 of the knot's value."""
+    span = np.diff(knots)
+    slope = np.diff(angle) / span
+    k = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, span.size - 1)
+    value, rate = angle[k] + slope[k] * (t - knots[k]), slope[k].copy()
+    half = 0.5 * np.minimum(span[:-1], span[1:])  # per interior knot 1 .. m-1
+    for j in (k, k + 1):  # the knots either side; their blends do not overlap
+        inner = (j >= 1) & (j <= half.size)
+        jj = np.where(inner, j, 1)
+        h = half[jj - 1]
+        tau = t - (knots[jj] - h)
+        on = inner & (tau >= 0) & (tau <= 2 * h)
+        s0, s1 = slope[jj - 1], slope[jj]
+        blend = angle[jj] - s0 * h + s0 * tau + (s1 - s0) * tau**2 / (4 * h)
+        value, rate = (np.where(on, blend, value),
+                       np.where(on, s0 + (s1 - s0) * tau / (2 * h), rate))
+    return value, rate
 
 
 def plan_route(route: RouteInput, params: Params) -> Plan:

@@ -3,12 +3,14 @@ import re
 import numpy as np
 import pytest
 from conftest import PAPER
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from taxi_planner.apps.table2 import HEAT_LIMIT_HT
 from taxi_planner.errors import InfeasibleError
 from taxi_planner.model import vehicle as model
 from taxi_planner.params import Params
-from taxi_planner.plan import plan_on_grid, plan_route, resample
+from taxi_planner.plan import blended_steering, plan_on_grid, plan_route, resample
 from taxi_planner.route.geometry import SmoothPath, build_grid
 from taxi_planner.route.load import RouteInput
 
@@ -155,10 +157,31 @@ def test_resample_fixed_step(plan_C):
     # the efforts are held over their interval (the sample at a node starts the next one)
     kt = np.clip(np.searchsorted(plan_C.t, out["t"], side="right") - 1, 0, g.s.size - 2)
     np.testing.assert_array_equal(out["torque_left"], plan_C.torque_left[kt])
-    # the steering angle runs linearly between the intervals' midpoints
+    # the steering angle: the lines between the intervals' midpoints, corners rounded
+    # (blended_steering); the rate within the planned steps, the angle near the lines
     t_mid = 0.5 * (plan_C.t[:-1] + plan_C.t[1:])
-    np.testing.assert_allclose(out["steering_angle"],
-                               np.interp(out["t"], t_mid, plan_C.held("steering_angle")))
+    delta = plan_C.held("steering_angle")
+    steps = np.abs(np.diff(delta) / np.diff(t_mid)).max()
+    assert steps > 0 and np.abs(out["steering_rate"]).max() <= steps * (1 + 1e-12)
+    lin = np.interp(out["t"], t_mid, delta)
+    assert np.abs(out["steering_angle"] - lin).max() <= steps * np.diff(t_mid).max() / 4
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.lists(st.floats(0.05, 3.0), min_size=2, max_size=12),
+       st.lists(st.floats(-1.0, 1.0), min_size=13, max_size=13))
+def test_blended_steering_is_c1_and_keeps_the_rate(spans, angles):
+    knots = np.concatenate([[0.0], np.cumsum(spans)])
+    angle = np.array(angles[:knots.size])
+    t = np.linspace(0.0, knots[-1], 20001)
+    value, rate = blended_steering(knots, angle, t)
+    slope = np.diff(angle) / np.diff(knots)
+    top = np.abs(slope).max()
+    assert np.abs(rate).max() <= top * (1 + 1e-12)  # never beyond the steeper segment
+    assert np.abs(np.diff(rate)).max() <= 0.05 * top + 1e-12  # no jump in the rate
+    # the rate is the angle's derivative, and the angle ends and starts on the lines
+    np.testing.assert_allclose(np.gradient(value, t)[1:-1], rate[1:-1], atol=1e-2 * top + 1e-9)
+    assert value[0] == pytest.approx(angle[0]) and value[-1] == pytest.approx(angle[-1])
 
 
 def test_grid_plan_reuses_grid(plan_C):

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 pytest.importorskip("rclpy", reason="ROS 2 wheels (the [ros] extra) not installed")
 
 from taxi_planner.params import Params  # noqa: E402
-from taxi_planner.plan import plan_route  # noqa: E402
+from taxi_planner.plan import LIMIT_TOL, plan_route  # noqa: E402
 from taxi_planner.ros.convert import (  # noqa: E402
     duration,
     plan_to_setpoints,
@@ -67,6 +67,17 @@ def test_velocity_is_the_derivative_of_position(plan):
         np.testing.assert_allclose(np.diff(coarse["velocities"], axis=0),
                                    coarse["accelerations"][:-1] * np.diff(coarse["t"])[:, None],
                                    atol=1e-12)
+
+
+def test_published_steering_rate_within_the_limit():
+    """The nose-gear joint's velocity stays within aircraft.steering_rate_max where that limit
+    binds (a PCHIP through the planned angles overshot the plan's own rate by 16 % here)."""
+    limit = np.radians(8.0)  # the plan without it asks 10.3 deg/s
+    plan = plan_route(KM, Params().replace("planner", end_speed=0.0).replace(
+        "aircraft", steering_rate_max=limit))
+    assert plan.summary["max_steering_rate_deg_s"] > 0.99 * 8.0  # the limit binds
+    rate = setpoint_arrays(plan, FINE)["velocities"][:, 3]
+    assert np.abs(rate).max() <= limit * (1 + LIMIT_TOL)
 
 
 def test_plan_ends_at_rest(plan):

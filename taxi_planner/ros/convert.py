@@ -81,12 +81,9 @@ def setpoint_arrays(plan: Plan, period: float) -> dict[str, np.ndarray]:
     Within a sample interval every joint moves at the constant acceleration given at its start
     (the last point's is 0: the plan ends at rest when planner.end_speed is 0). The path and
     wheel joints are exact within each grid interval (constant acceleration, the time formula's
-    assumption); the nose-gear angle and rate are a monotone C1 cubic (PCHIP) in time through
-    the planned steering angles at the grid intervals' midpoints (the angle is held per
-    interval, plan.Plan) and its derivative.
+    assumption); the nose-gear angle and rate are those of plan.resample (C1, the rate within
+    the planned steps, so within aircraft.steering_rate_max).
     """
-    from scipy.interpolate import PchipInterpolator
-
     from ..plan import resample
 
     out = resample(plan, period)
@@ -94,10 +91,7 @@ def setpoint_arrays(plan: Plan, period: float) -> dict[str, np.ndarray]:
     v = out["v"].copy()
     if plan.params.planner.end_speed == 0:
         v[-1] = 0.0  # the solver's last b is 0 to its tolerance (v about 1e-6 m/s)
-    t_mid = 0.5 * (plan.t[:-1] + plan.t[1:])
-    steering = PchipInterpolator(np.concatenate([[0.0], t_mid, [plan.t[-1]]]),
-                                 plan.steering_angle[np.r_[0, :plan.t.size]])  # C1, no overshoot
-    delta, rate = steering(t), steering.derivative()(t)
+    delta, rate = out["steering_angle"], out["steering_rate"].copy()
     if v[-1] == 0:
         rate[-1] = 0.0
     pos = np.column_stack([out["s"], out["s"] / rr, out["s"] / rr, delta])
