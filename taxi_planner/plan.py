@@ -157,8 +157,8 @@ def solve_sequential(grid: Grid, params: Params):
     kappa, kappa_rate = model.interval_curvature(grid.s, grid.curvature)
     b_lin = initial_speeds(grid, params)
     if sideslip:  # the first design, at the nodes (trust region) and on the intervals
-        beta_lin = sideslip_from_speeds(grid, b_lin, params).beta
-        lin = sideslip_from_speeds(grid, b_lin, params, on_intervals=True)
+        nodes, lin = sideslip_from_speeds(grid, b_lin, params)
+        beta_lin = nodes.beta
     else:
         beta_lin, lin = np.zeros(grid.n_points), model.Sideslip.zero(m)
     slip = lin  # the sideslip the effort map is linearised at (lin) and of the solution

@@ -111,7 +111,7 @@ def evaluate_profile(grid: Grid, v: np.ndarray, params: Params) -> dict:
     b = v * v
     a = 0.5 * np.gradient(b, grid.s)  # eq. (18)
     if params.planner.cornering_model == "sideslip":
-        slip = sideslip_from_speeds(grid, b, params)
+        slip = sideslip_from_speeds(grid, b, params)[0]
     else:
         slip = model.Sideslip.zero(grid.n_points)
     eff = model.effort_map(grid.curvature, grid.curvature_rate, slip, ac).efforts(a, b)

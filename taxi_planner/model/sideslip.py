@@ -113,10 +113,10 @@ def _body_turn_rate(beta: float, alpha: float, bh: float, aw: float) -> float:
     return r
 
 
-def sideslip_from_speeds(grid: Grid, b: np.ndarray, params: Params,
-                         on_intervals: bool = False) -> Sideslip:
-    """The model's beta(s), beta'(s), beta''(s) for speeds b (m^2/s^2) at the grid nodes,
-    at the nodes or (on_intervals) at the interval midpoints, kappa' there the interval's.
+def sideslip_from_speeds(grid: Grid, b: np.ndarray,
+                         params: Params) -> tuple[Sideslip, Sideslip]:
+    """The model's beta(s), beta'(s), beta''(s) for speeds b (m^2/s^2) at the grid nodes:
+    (at the nodes, at the interval midpoints with kappa' the interval's), from one design.
 
     The main gear behaves like a trailer axle: for the slip alpha its share of the turn
     needs, eq. (5) fixes the body turn rate rho = kappa - beta' given beta, so beta obeys
@@ -150,11 +150,13 @@ def sideslip_from_speeds(grid: Grid, b: np.ndarray, params: Params,
     # yaw acceleration is J (rho' b + rho a) with rho = kappa - beta' (smooth: the trailer
     # lag). Differentiate rho itself, so that the effort map's kappa' - beta'' equals rho'.
     rho_rate = np.gradient(gaussian_filter1d(kappa - rate, RHO_SIGMA / STEP, mode="nearest"), s)
-    at, kappa_rate = grid.s, grid.curvature_rate
-    if on_intervals:
-        at, kappa_rate = midpoints(grid.s), interval_curvature(grid.s, grid.curvature)[1]
-    return Sideslip(np.interp(at, s, beta), np.interp(at, s, rate),
-                    kappa_rate - np.interp(at, s, rho_rate))
+
+    def sample(at, kappa_rate):
+        return Sideslip(np.interp(at, s, beta), np.interp(at, s, rate),
+                        kappa_rate - np.interp(at, s, rho_rate))
+
+    return (sample(grid.s, grid.curvature_rate),
+            sample(midpoints(grid.s), interval_curvature(grid.s, grid.curvature)[1]))
 
 
 def interval_sideslip(s: np.ndarray, beta: np.ndarray) -> Sideslip:
