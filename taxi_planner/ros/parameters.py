@@ -10,7 +10,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from ..errors import InputError
-from ..params import SECTIONS, Params, check_consistency, check_value, field_meta
+from ..params import SECTIONS, Params, check_consistency, check_value, field_meta, params_from_dict
 
 NULL = "null"  # rcl's params-file parser reads YAML null as this string
 
@@ -73,12 +73,7 @@ def read_params(node: Node, sections=tuple(SECTIONS)) -> Params:
 
 def check_params(node: Node, sections=tuple(SECTIONS)) -> Params:
     """The node's core parameters, each checked as the YAML loader checks it (InputError)."""
-    params = read_params(node, sections)
-    for section in sections:
-        for key, value in params.to_dict()[section].items():
-            check_value(section, key, value)
-    check_consistency(params)
-    return params
+    return params_from_dict(read_params(node, sections).to_dict())
 
 
 def validate_changes(node: Node, changes, sections=tuple(SECTIONS)) -> SetParametersResult:
