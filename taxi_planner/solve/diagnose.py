@@ -24,7 +24,6 @@ from ..model.vehicle import (
 )
 from ..params import Params
 from ..route.geometry import Grid
-from ..route.operators import midpoints
 from .cvxpy_backend import BETA_MAX, solve
 
 N_SPEEDS = 200
@@ -115,15 +114,21 @@ def diagnose_solver_error(grid: Grid, effort: EffortMap, params: Params) -> str 
     bounds soft, the heat budget hard). An infeasible answer there is diagnosed as infeasible.
     """
     pl = params.planner
-    other = 1.0 if pl.epsilon < 1.0 else 0.5
-    if effort.D_beta is None:
-        check = solve(grid, effort, params, other, pl.heat_limit)
-    else:
-        check = solve(grid, effort, params, other, pl.heat_limit, elastic=1.0,
-                      beta_hat=np.zeros(grid.n_points), beta_trust=BETA_MAX)
+    check = _relaxed_solve(grid, effort, params, 1.0 if pl.epsilon < 1.0 else 0.5,
+                           pl.heat_limit)
     if check.status in ("infeasible", "infeasible_inaccurate"):
         return diagnose_infeasible(grid, effort, params, check.status)
     return None
+
+
+def _relaxed_solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
+                   heat_limit: float | None):
+    """One solve at the given weight and heat budget; a free-sideslip map elastic and with
+    beta only within |beta| <= BETA_MAX (a relaxation of the sequential solve)."""
+    if effort.D_beta is None:
+        return solve(grid, effort, params, epsilon, heat_limit)
+    return solve(grid, effort, params, epsilon, heat_limit, elastic=1.0,
+                 beta_hat=np.zeros(grid.n_points), beta_trust=BETA_MAX)
 
 
 def _without_heat_limit(grid: Grid, effort: EffortMap, params: Params, sol=None):
@@ -134,12 +139,8 @@ def _without_heat_limit(grid: Grid, effort: EffortMap, params: Params, sol=None)
     then must need no slack), else with beta only within |beta| <= BETA_MAX (a relaxation).
     """
     pl = params.planner
-    if effort.D_beta is None:
-        free = solve(grid, effort, params, pl.epsilon, None)
-        return free if free.status == "optimal" else None
-    if sol is None:
-        free = solve(grid, effort, params, pl.epsilon, None, elastic=1.0,
-                     beta_hat=np.zeros(grid.n_points), beta_trust=BETA_MAX)
+    if effort.D_beta is None or sol is None:
+        free = _relaxed_solve(grid, effort, params, pl.epsilon, None)
         return free if free.status == "optimal" else None
     tangent = np.maximum(sol.b, 1e-6) if pl.power_model == "exact" else None
     free = solve(grid, effort, params, pl.epsilon, None, tangent_at=tangent, elastic=1.0,
@@ -179,18 +180,19 @@ def diagnose_slack(grid: Grid, effort: EffortMap, params: Params, sol) -> str:
             f"(no self-consistent sideslip within the limits)")
 
 
-def _place(grid: Grid, i: int) -> str:
-    """Interval i, named by its midpoint."""
-    kappa = interval_curvature(grid.s, grid.curvature)[0][i]
-    s = midpoints(grid.s)[i]
+def _place_at(s: float, kappa: float) -> str:
     return (f"turn at s = {s:,.0f} m (R = {1 / abs(kappa):,.0f} m)" if kappa != 0
             else f"straight at s = {s:,.0f} m")
 
 
+def _place(grid: Grid, i: int) -> str:
+    """Interval i, named by its midpoint."""
+    return _place_at(0.5 * (grid.s[i] + grid.s[i + 1]),
+                     0.5 * (grid.curvature[i] + grid.curvature[i + 1]))
+
+
 def _node_place(grid: Grid, i: int) -> str:
-    kappa = grid.curvature[i]
-    return (f"turn at s = {grid.s[i]:,.0f} m (R = {1 / abs(kappa):,.0f} m)" if kappa != 0
-            else f"straight at s = {grid.s[i]:,.0f} m")
+    return _place_at(grid.s[i], grid.curvature[i])
 
 
 def diagnose_limits(grid: Grid, params: Params, sol, slip: Sideslip) -> str:
