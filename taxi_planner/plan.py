@@ -473,6 +473,35 @@ def resample(plan: Plan, period: float) -> dict[str, np.ndarray]:
     return out
 
 
+def setpoint_arrays(plan: Plan, period: float) -> dict[str, np.ndarray]:
+    """Positions, velocities and accelerations (n_samples, 4) of the joints, and t.
+
+    Within a sample interval every joint moves at the constant acceleration given at its start
+    (the last point's is 0: the plan ends at rest when planner.end_speed is 0). The path and
+    wheel joints are exact within each grid interval (constant acceleration, the time formula's
+    assumption); the nose-gear angle and rate are those of plan.resample (C1, the rate within
+    the planned steps, so within aircraft.steering_rate_max). The joints of the ROS
+    setpoints (ros.convert.JOINTS): path s (m), the wheel angles s / R_R (rad), the steering
+    angle (rad).
+    """
+    out = resample(plan, period)
+    t, rr = out["t"], plan.params.aircraft.wheel_radius
+    v = out["v"].copy()
+    if plan.params.planner.end_speed == 0:
+        v[-1] = 0.0  # the solver's last b is 0 to its tolerance (v about 1e-6 m/s)
+    delta, rate = out["steering_angle"], out["steering_rate"].copy()
+    if v[-1] == 0:
+        rate[-1] = 0.0
+    pos = np.column_stack([out["s"], out["s"] / rr, out["s"] / rr, delta])
+    vel = np.column_stack([v, v / rr, v / rr, rate])
+    acc = np.zeros_like(vel)
+    acc[:-1] = np.diff(vel, axis=0) / np.diff(t)[:, None]
+    effort = np.column_stack([np.zeros_like(t), out["torque_left"], out["torque_right"],
+                              out["nose_gear_force"]])
+    return {"t": t, "positions": pos, "velocities": vel, "accelerations": acc,
+            "effort": effort}
+
+
 def blended_steering(knots: np.ndarray, angle: np.ndarray, t: np.ndarray):
     """Steering angle (rad) and rate (rad/s) at times t (s): the lines between the knots
     (t, angle), each corner rounded by a parabola over +-h around its knot, h half the shorter

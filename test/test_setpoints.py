@@ -10,13 +10,8 @@ from hypothesis import strategies as st
 pytest.importorskip("rclpy", reason="ROS 2 wheels (the [ros] extra) not installed")
 
 from taxi_planner.params import Params  # noqa: E402
-from taxi_planner.plan import LIMIT_TOL, plan_route  # noqa: E402
-from taxi_planner.ros.convert import (  # noqa: E402
-    duration,
-    plan_to_setpoints,
-    setpoint_arrays,
-    to_nanoseconds,
-)
+from taxi_planner.plan import LIMIT_TOL, plan_route, setpoint_arrays  # noqa: E402
+from taxi_planner.ros.convert import duration, plan_to_setpoints, to_nanoseconds  # noqa: E402
 from taxi_planner.route.load import RouteInput  # noqa: E402
 
 KM = RouteInput(np.array([0.0, 400.0, 400.0, 700.0]), np.array([0.0, 0.0, 300.0, 300.0]), "km")
