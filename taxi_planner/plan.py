@@ -19,6 +19,7 @@ from .model.sideslip import initial_speeds, interval_sideslip, sideslip_from_spe
 from .params import Params
 from .route.geometry import Grid
 from .route.load import RouteInput
+from .route.operators import midpoints
 from .route.prepare import prepare_route
 from .solve.cvxpy_backend import BETA_TRUST, LimitRows, solve
 from .solve.diagnose import (
@@ -173,7 +174,7 @@ def solve_sequential(grid: Grid, params: Params):
     reversal: tuple[set, set] = (set(), set())  # rows against reversals of F_yf, T_r - T_l
     info = {"iterations": 1, "objective_change": 0.0, "sideslip_change_rad": 0.0}
     for iteration in range(1, SEQ_MAX_ITER + 1):
-        b_mid = 0.5 * (b_lin[:-1] + b_lin[1:])
+        b_mid = midpoints(b_lin)
         effort = model.effort_map(kappa, kappa_rate, lin, params.aircraft, free_beta=sideslip,
                                   a_hat=a_hat, b_hat=b_mid)
         if force_hat is None:
@@ -312,7 +313,7 @@ def interval_residuals(grid: Grid, a, b, torque_l, torque_r, nose_force,
     interval and node speeds b, as fractions of m g (and of m g b_f for the yaw equation)."""
     ac = params.aircraft
     kappa, kappa_rate = model.interval_curvature(grid.s, grid.curvature)
-    res = model.dynamics_residuals(a, 0.5 * (b[:-1] + b[1:]), torque_l, torque_r, nose_force,
+    res = model.dynamics_residuals(a, midpoints(b), torque_l, torque_r, nose_force,
                                    kappa, kappa_rate, slip, ac)
     weight = ac.mass * ac.gravity
     return res / np.array([weight, weight, weight * ac.nose_gear_x])[:, None]
@@ -463,7 +464,7 @@ def resample(plan: Plan, period: float) -> dict[str, np.ndarray]:
     for key in ("torque_left", "torque_right", "nose_gear_force"):
         out[key] = getattr(plan, key)[k]
     delta = plan.held("steering_angle")
-    knots = np.concatenate([[0.0], 0.5 * (plan.t[:-1] + plan.t[1:]), [plan.t[-1]]])
+    knots = np.concatenate([[0.0], midpoints(plan.t), [plan.t[-1]]])
     out["steering_angle"], out["steering_rate"] = blended_steering(
         knots, np.concatenate([delta[:1], delta, delta[-1:]]), t_out)
     out["sideslip"] = np.interp(s, plan.grid.s, plan.sideslip)

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..route.operators import midpoints
+
 REVERSAL_SHARE = 0.1  # of the bound: smaller steps do not count as a reversal
 
 
@@ -44,4 +46,4 @@ def step_rates(x: np.ndarray, dt: np.ndarray) -> np.ndarray:
     """d x / d t of a signal held over the intervals (one value and one time dt per
     interval), at the interior grid nodes: the step x_k+1 - x_k over the time between the
     intervals' midpoints, (dt_k + dt_k+1) / 2."""
-    return np.diff(x) / (0.5 * (dt[:-1] + dt[1:]))
+    return np.diff(x) / midpoints(dt)

@@ -21,7 +21,6 @@ from ..params import Params
 from ..route.geometry import Grid
 from ..route.operators import (
     interval_derivative_matrix,
-    interval_mean_matrix,
     interval_second_derivative_matrix,
     midpoints,
 )
@@ -162,5 +161,5 @@ def sideslip_from_speeds(grid: Grid, b: np.ndarray,
 def interval_sideslip(s: np.ndarray, beta: np.ndarray) -> Sideslip:
     """beta, beta', beta'' on the intervals of the grid s from node values beta (rad), with
     the solver's own operators (route.operators.interval_*)."""
-    return Sideslip(interval_mean_matrix(s) @ beta, interval_derivative_matrix(s) @ beta,
+    return Sideslip(midpoints(beta), interval_derivative_matrix(s) @ beta,
                     interval_second_derivative_matrix(s) @ beta)

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..params import Aircraft, Apu, Motor
+from ..route.operators import midpoints
 
 
 @dataclass(frozen=True)
@@ -100,7 +101,7 @@ def _main_force_slopes(curvature, slip: Sideslip, ac: Aircraft):
 def interval_curvature(s: np.ndarray, curvature: np.ndarray):
     """(kappa, kappa') per interval: the midpoint curvature and the interval's slope, exact
     where the curvature is linear between grid nodes (the grid has a node at every break)."""
-    return 0.5 * (curvature[:-1] + curvature[1:]), np.diff(curvature) / np.diff(s)
+    return midpoints(curvature), np.diff(curvature) / np.diff(s)
 
 
 def effort_map(curvature: np.ndarray, curvature_rate: np.ndarray, slip: Sideslip,

@@ -12,17 +12,9 @@ import scipy.sparse as sp
 
 
 def midpoints(s: np.ndarray) -> np.ndarray:
-    """The interval midpoints (m) of the grid s."""
+    """The mean of each interval's end values: the midpoints of a grid s, or the midpoint
+    values of a function linear over each interval (numpy arrays or cvxpy expressions)."""
     return 0.5 * (s[:-1] + s[1:])
-
-
-def interval_mean_matrix(s: np.ndarray) -> sp.csr_matrix:
-    """(n-1) x n: the mean of each interval's end values (exact at the midpoint for a
-    function linear over the interval)."""
-    m = s.size - 1
-    k = np.arange(m)
-    return sp.csr_matrix((np.full(2 * m, 0.5), (np.tile(k, 2), np.concatenate([k, k + 1]))),
-                         shape=(m, s.size))
 
 
 def interval_derivative_matrix(s: np.ndarray) -> sp.csr_matrix:

@@ -27,8 +27,8 @@ from ..params import Params
 from ..route.geometry import Grid
 from ..route.operators import (
     interval_derivative_matrix,
-    interval_mean_matrix,
     interval_second_derivative_matrix,
+    midpoints,
 )
 
 VERBOSE = False
@@ -145,13 +145,13 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     b = b_ref * bt
     # eq. (18) per interval, exactly: constant a over the interval, b_mid the ends' mean
     a = cp.multiply(b_ref / (2 * ds), bt[1:] - bt[:-1])
-    b_mid = 0.5 * (b[:-1] + b[1:])
+    b_mid = midpoints(b)
     sigma = cp.Variable(m, nonneg=True, name="slack") if elastic is not None else 0.0
 
     free = effort.D_beta is not None
     if free:
         beta = cp.Variable(n, name="beta")  # at the nodes
-        beta_mid = interval_mean_matrix(grid.s) @ beta
+        beta_mid = midpoints(beta)
         dbeta = interval_derivative_matrix(grid.s) @ beta
         ddbeta = interval_second_derivative_matrix(grid.s) @ beta
 
@@ -244,7 +244,7 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
         # conservative), as a fraction of its value at b_hat
         dt_tan = dt0 + (cp.multiply(g_lo, b[:-1] - b_hat[:-1])
                         + cp.multiply(g_hi, b[1:] - b_hat[1:]))
-        gap0 = 0.5 * (dt0[:-1] + dt0[1:])
+        gap0 = midpoints(dt0)
         gap_rel = cp.multiply(0.5 / gap0, dt_tan[:-1] + dt_tan[1:])
         if pl.jerk_max is not None:  # |a_k+1 - a_k| <= j_max * gap
             cons.append(cp.abs(cp.diff(a)) / (pl.jerk_max * gap0) <= gap_rel + slack("jerk", m - 1))
