@@ -230,7 +230,7 @@ def solve_sequential(grid: Grid, params: Params):
         a_hat, b_lin = w * sol.a + (1 - w) * a_hat, w * sol.b + (1 - w) * b_lin
         if sideslip:
             beta_lin = w * sol.beta + (1 - w) * beta_lin
-            lin = interval_sideslip(grid.s, beta_lin)
+            lin = slip if w == 1.0 else interval_sideslip(grid.s, beta_lin)
     return dataclasses.replace(sol, solve_time=solve_time), slip, effort, info
 
 
@@ -357,6 +357,7 @@ def _post_process(grid: Grid, params: Params, slip: model.Sideslip, sol) -> Plan
     tplus = np.maximum(sol.torque_l, 0) + np.maximum(sol.torque_r, 0)
     fuel_drive = float(apu.fuel_per_watt / ac.wheel_radius * np.sum(grid.ds * tplus))
     beta = sol.beta if sol.beta is not None else np.zeros(grid.n_points)
+    rate = _node_rates(delta, dt)
     summary = {
         "travel_time_s": travel, "fuel_kg": fuel_idle + fuel_drive, "fuel_idle_kg": fuel_idle,
         "fuel_drive_kg": fuel_drive,
@@ -366,7 +367,7 @@ def _post_process(grid: Grid, params: Params, slip: model.Sideslip, sol) -> Plan
         "max_speed_mps": float(v.max()),
         "max_motor_temperature_c": {"left": float(temp_l.max()), "right": float(temp_r.max())},
         "max_steering_angle_deg": float(np.rad2deg(np.abs(delta).max())),
-        "max_steering_rate_deg_s": float(np.rad2deg(np.abs(_node_rates(delta, dt)).max())),
+        "max_steering_rate_deg_s": float(np.rad2deg(np.abs(rate).max())),
         "max_jerk_mps3": float(np.abs(_node_rates(sol.a, dt)).max()),
         "reversals": {"nose_gear_force": reversals(sol.nose_force, ac.nose_force_max),
                       "differential_torque": reversals(sol.torque_r - sol.torque_l,
@@ -379,7 +380,7 @@ def _post_process(grid: Grid, params: Params, slip: model.Sideslip, sol) -> Plan
         torque_left=_held(sol.torque_l), torque_right=_held(sol.torque_r),
         nose_gear_force=_held(sol.nose_force), main_gear_force_left=_held(f_l),
         main_gear_force_right=_held(f_r), steering_angle=_held(delta),
-        steering_rate=_node_rates(delta, dt), power_left=_held(p_l), power_right=_held(p_r),
+        steering_rate=rate, power_left=_held(p_l), power_right=_held(p_r),
         fuel_flow=_held(flow), temperature_left=temp_l, temperature_right=temp_r,
         sideslip=beta, slip=slip, summary=summary)
 
