@@ -103,6 +103,12 @@ def _read_geojson(text: str, where: str) -> RouteInput:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
         raise InputError(f"{where}: line {exc.lineno}: invalid JSON ({exc.msg})") from None
+    return route_from_geojson(doc, where)
+
+
+def route_from_geojson(doc, where: str) -> RouteInput:
+    """A route from a parsed GeoJSON object (as for a .geojson file); `where` names it in
+    messages (for example one feature of a file of movements)."""
     coords, limits, times = [], [], []
     features = _line_features(doc, where)
     for k, feature in enumerate(features):
@@ -160,8 +166,3 @@ def _line_features(doc, where: str) -> list[dict]:
         return [{"geometry": doc}]
     raise InputError(f"{where}: type: expected a LineString, Feature or FeatureCollection")
 
-
-def route_from_geojson(doc: dict, where: str) -> RouteInput:
-    """A route from a parsed GeoJSON object (as for a .geojson file); `where` names it in
-    messages (for example one feature of a file of movements)."""
-    return _read_geojson(json.dumps(doc), where)
