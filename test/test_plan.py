@@ -179,8 +179,15 @@ def test_blended_steering_is_c1_and_keeps_the_rate(spans, angles):
     top = np.abs(slope).max()
     assert np.abs(rate).max() <= top * (1 + 1e-12)  # never beyond the steeper segment
     assert np.abs(np.diff(rate)).max() <= 0.05 * top + 1e-12  # no jump in the rate
-    # the rate is the angle's derivative, and the angle ends and starts on the lines
-    np.testing.assert_allclose(np.gradient(value, t)[1:-1], rate[1:-1], atol=1e-2 * top + 1e-9)
+    # the rate is the angle's derivative. For a C1 curve whose curvature is piecewise constant,
+    # central differences are within half the rate's largest sample step of the derivative, and
+    # the trapezoidal integral of the rate is exact but for dt * step / 8 at each kink of the
+    # rate (two per corner): bounds from the sampling alone, not from the example
+    dt, step = t[1] - t[0], np.abs(np.diff(rate)).max()
+    np.testing.assert_allclose(np.gradient(value, t)[1:-1], rate[1:-1], atol=0.5 * step + 1e-9)
+    integral = angle[0] + np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * dt)])
+    np.testing.assert_allclose(integral, value, atol=2 * knots.size * dt * step / 8 + 1e-9)
+    # and the angle ends and starts on the lines
     assert value[0] == pytest.approx(angle[0]) and value[-1] == pytest.approx(angle[-1])
 
 
