@@ -3,7 +3,7 @@ import re
 import numpy as np
 import pytest
 from conftest import PAPER
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from taxi_planner.apps.table2 import HEAT_LIMIT_HT
@@ -167,9 +167,11 @@ def test_resample_fixed_step(plan_C):
     assert np.abs(out["steering_angle"] - lin).max() <= steps * np.diff(t_mid).max() / 4
 
 
-@settings(max_examples=50, deadline=None)
+@settings(max_examples=50, deadline=None, derandomize=True)
 @given(st.lists(st.floats(0.05, 3.0), min_size=2, max_size=12),
        st.lists(st.floats(-1.0, 1.0), min_size=13, max_size=13))
+@example([1.0, 1.0, 3.0, 2.5, 2.5, 2.25, 2.75, 2.91015625, 2.345703125, 0.05, 1.25],
+         [0.0] * 10 + [1.0, 0.0, 0.0])  # a 0.05 s corner: central differences miss by 1 %
 def test_blended_steering_is_c1_and_keeps_the_rate(spans, angles):
     knots = np.concatenate([[0.0], np.cumsum(spans)])
     angle = np.array(angles[:knots.size])

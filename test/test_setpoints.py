@@ -26,6 +26,7 @@ def plan():
     return plan_route(KM, Params().replace("planner", end_speed=0.0))
 
 
+@settings(derandomize=True)
 @given(st.floats(0.0, 1e6))
 @example(62.9999999996)  # rounds up to a whole second: the carry goes into sec
 def test_duration_rounds_with_carry(t):
@@ -34,7 +35,7 @@ def test_duration_rounds_with_carry(t):
     assert to_nanoseconds(d) == round(t * 1e9)
 
 
-@settings(max_examples=20, deadline=None)
+@settings(max_examples=20, deadline=None, derandomize=True)
 @given(st.floats(0.01, 10.0))
 @example(0.7)
 def test_time_from_start_strictly_increasing_for_every_period(plan, period):
