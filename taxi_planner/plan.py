@@ -41,6 +41,9 @@ STALL_AFTER = 8  # a converged iterate that still needs limit slack from here on
 ELASTIC_WEIGHT = 100.0  # per unit of bound violation, in the scaled objective (about 1)
 SLACK_TOL = 1e-6  # a sideslip plan is accepted only with slack below this
 LIMIT_TOL = 1e-3  # relative: temperature (of its rise), steering and jerk limits, exactly
+# solved: optimal, or Clarabel's AlmostSolved at the back end's reduced tolerances (a 1e-5 gap;
+# cvxpy_backend.SOLVER_OPTS); either way the answer is verified independently (verify)
+SOLVED = ("optimal", "optimal_inaccurate")
 
 
 @dataclass
@@ -104,20 +107,23 @@ def plan_on_grid(grid: Grid, params: Params, started: float | None = None) -> Pl
     sol, slip, effort, info = solve_sequential(grid, params)
     if sol.status in ("infeasible", "infeasible_inaccurate"):
         raise InfeasibleError(diagnose_infeasible(grid, effort, params, sol.status))
-    if sol.status == "optimal" and sol.slack is not None and sol.slack.max() > SLACK_TOL:
+    solved = sol.status in SOLVED
+    if solved and sol.slack is not None and sol.slack.max() > SLACK_TOL:
         raise InfeasibleError(diagnose_slack(grid, effort, params, sol))
-    if sol.status == "optimal" and _limit_slack(sol) > SLACK_TOL:
+    if solved and _limit_slack(sol) > SLACK_TOL:
         raise InfeasibleError(diagnose_limits(grid, params, sol, slip))
     if sol.status == "solver_error":  # numerical trouble: an infeasible problem is diagnosed
         reason = diagnose_solver_error(grid, effort, params)
         if reason is not None:
             raise InfeasibleError(reason)
-    if sol.status != "optimal":
+    if not solved:
         raise VerificationError(f"solver stopped with status {sol.status}; no plan published")
     plan = _post_process(grid, params, slip, sol)
     verify(plan, sol)
     plan.summary.update(info)
-    plan.summary["solve_time_s"] = sol.solve_time
+    plan.summary["solver_status"] = sol.status  # of the last solve: optimal or optimal_inaccurate
+    plan.summary["solve_time_s"] = sol.solve_time  # the convex solver's own, all solves
+    plan.summary["build_time_s"] = sol.setup_time  # building the conic problems, all solves
     plan.summary["wall_time_s"] = time.perf_counter() - started
     return plan
 
@@ -156,7 +162,9 @@ def solve_sequential(grid: Grid, params: Params):
     elastic = ELASTIC_WEIGHT if sideslip else None
     m = grid.n_points - 1
     kappa, kappa_rate = model.interval_curvature(grid.s, grid.curvature)
-    b_lin = initial_speeds(grid, params)
+    sequential = sideslip or exact or _has_limits(params)
+    # the first linearisation point; the paper's one-shot model linearises nothing
+    b_lin = initial_speeds(grid, params) if sequential else grid.speed_limit**2
     if sideslip:  # the first design, at the nodes (trust region) and on the intervals
         nodes, lin = sideslip_from_speeds(grid, b_lin, params)
         beta_lin = nodes.beta
@@ -164,10 +172,9 @@ def solve_sequential(grid: Grid, params: Params):
         beta_lin, lin = np.zeros(grid.n_points), model.Sideslip.zero(m)
     slip = lin  # the sideslip the effort map is linearised at (lin) and of the solution
     trust = BETA_TRUST
-    b_hat, sol, solve_time = None, None, 0.0
+    b_hat, sol, solve_time, build_time = None, None, 0.0, 0.0
     a_hat = np.zeros(m)
     force_hat = None
-    sequential = sideslip or exact or _has_limits(params)
     # the temperature rows enter once an iterate comes within THERMAL_MARGIN of the limit and
     # stay: an inactive constraint does not change a convex optimum, and it costs solve time
     thermal_on = False
@@ -187,12 +194,11 @@ def solve_sequential(grid: Grid, params: Params):
         new = solve(grid, effort, params, pl.epsilon, pl.heat_limit,
                     tangent_at=b_hat if exact else None, elastic=elastic,
                     beta_hat=beta_lin if sideslip else None, beta_trust=trust, limits=limits)
-        solve_time += new.solve_time
+        solve_time, build_time = solve_time + new.solve_time, build_time + new.setup_time
         if sideslip and new.status == "solver_error" and iteration < SEQ_MAX_ITER:
             trust *= 0.5  # a failed step: retry from the same point with a smaller step
             continue
-        intermediate = new.status == "optimal_inaccurate" and iteration < SEQ_MAX_ITER
-        if new.status != "optimal" and not intermediate:
+        if new.status not in SOLVED:
             return new, slip, effort, {**info, "iterations": iteration}
         change = np.inf if sol is None else abs(sol.objective - new.objective) / abs(
             new.objective)
@@ -216,7 +222,7 @@ def solve_sequential(grid: Grid, params: Params):
             exact_q["temperature"].max() > mo.temperature_max - THERMAL_MARGIN * (
                 mo.temperature_max - mo.ambient_temperature)))
         zigzag = _add_reversal_rows(reversal, sol, params)
-        settled = sol.status == "optimal" and no_slack and consistent and within and not zigzag
+        settled = no_slack and consistent and within and not zigzag
         if settled and change <= SEQ_TOL:
             break
         if (iteration >= STALL_AFTER and change <= SEQ_TOL and _limit_slack(sol) > SLACK_TOL
@@ -231,7 +237,8 @@ def solve_sequential(grid: Grid, params: Params):
         if sideslip:
             beta_lin = w * sol.beta + (1 - w) * beta_lin
             lin = slip if w == 1.0 else interval_sideslip(grid.s, beta_lin)
-    return dataclasses.replace(sol, solve_time=solve_time), slip, effort, info
+    return (dataclasses.replace(sol, solve_time=solve_time, setup_time=build_time), slip, effort,
+            info)
 
 
 def _add_reversal_rows(rows: tuple[set, set], sol, params: Params) -> bool:
@@ -533,7 +540,9 @@ def plan_route(route: RouteInput, params: Params) -> Plan:
     """Route vertices in, verified plan out (wall time counted from here)."""
     started = time.perf_counter()
     prepared = prepare_route(route, params.planner)
+    prepare_time = time.perf_counter() - started
     plan = plan_on_grid(prepared.grid, params, started=started)
+    plan.summary["prepare_time_s"] = prepare_time  # route smoothing and the grid
     plan.summary["pushback_left_out_m"] = prepared.pushback_left_out_m
     if prepared.smoothed is not None:
         plan.summary["smoothing_max_deviation_m"] = prepared.smoothed.max_deviation

@@ -26,7 +26,9 @@ def test_plan_reference_json_contract(tmp_path, capsys):
     assert set(doc["objective"]) == {"epsilon", "heat_limit"}
     assert {"travel_time_s", "fuel_kg", "fuel_idle_kg", "fuel_drive_kg", "heat_left",
             "heat_right", "max_motor_power_w", "max_speed_mps", "solve_time_s", "wall_time_s",
-            "n_points"} <= set(doc["summary"])
+            "prepare_time_s", "build_time_s", "solver_status", "n_points"} <= set(doc["summary"])
+    s = doc["summary"]  # the timings add up: their sum is the wall time, less verification
+    assert 0 < s["prepare_time_s"] + s["build_time_s"] + s["solve_time_s"] <= s["wall_time_s"]
     assert set(doc["parameters"]) == {"aircraft", "motor", "apu", "planner"}
     assert set(doc["grid"]) == {"s", "x", "y", "heading", "curvature", "curvature_rate",
                                 "speed_limit"}
