@@ -95,21 +95,37 @@ def _newton(f, x, *, iterations=40, max_step=0.1):
 
 
 def _body_turn_rate(beta: float, alpha: float, bh: float, aw: float) -> float:
-    """rho with _mean_slip(beta, rho) = alpha: scalar Newton with the analytic slope, from the
-    small-angle solution rho ~ (sin beta + tan alpha cos beta) / b_h (the ODE's inner loop)."""
-    sb, cb = math.sin(beta), math.cos(beta)
-    r = (sb + math.tan(alpha) * cb) / bh
-    for _ in range(40):
-        n, d1, d2 = sb - bh * r, cb - aw * r, cb + aw * r
-        f = -0.5 * (math.atan(n / d1) + math.atan(n / d2)) - alpha
-        slope = -0.5 * ((aw * n - bh * d1) / (d1 * d1 + n * n)
-                        + (-aw * n - bh * d2) / (d2 * d2 + n * n))
-        step = f / slope if slope != 0 and math.isfinite(f / slope) else 0.0
-        step = max(-0.1, min(0.1, step))
-        r -= step
-        if abs(step) < 1e-13:
-            break
-    return r
+    """rho (1/m) with _mean_slip(beta, rho) = alpha, in closed form (the ODE's inner loop).
+
+    With n = sin beta - b_h rho and d = cos beta -/+ a_w rho, eq. (5) averages the slips
+    atan(n / d); the tangent of their sum, tan(-2 alpha) = 2 n cos beta / (d_1 d_2 - n^2), is a
+    quadratic in rho. Its root that tends to the small-angle solution
+    rho ~ (sin beta + tan alpha cos beta) / b_h is taken by the stable formula. Beyond the
+    slips that eq. (5) can reach (no real root, far outside a taxiing aircraft's: |alpha|
+    above 0.2 rad at |beta| 0.6) the discriminant is held at zero: the nearest reachable slip.
+    """
+    sb, cb, t = math.sin(beta), math.cos(beta), math.tan(-2.0 * alpha)
+    qa = -t * (aw * aw + bh * bh)
+    qb = 2.0 * bh * (t * sb + cb)
+    qc = t * (cb * cb - sb * sb) - 2.0 * sb * cb
+    root = math.sqrt(max(qb * qb - 4.0 * qa * qc, 0.0))
+    return -2.0 * qc / (qb + math.copysign(root, qb))
+
+
+def _integrate_sideslip(s: list, kappa: list, alpha: list, beta0: float, bh: float,
+                        aw: float) -> tuple[np.ndarray, np.ndarray]:
+    """beta' = kappa - rho(beta, alpha) from beta0 along s by Heun's method: (beta, beta').
+    A scalar recurrence on Python floats (each step needs the last)."""
+    beta, rate = [beta0], []
+    for k in range(len(s) - 1):
+        h = s[k + 1] - s[k]
+        r = kappa[k] - _body_turn_rate(beta[k], alpha[k], bh, aw)
+        guess = beta[k] + h * r
+        rate.append(r)
+        beta.append(beta[k] + 0.5 * h * (r + kappa[k + 1]
+                                         - _body_turn_rate(guess, alpha[k + 1], bh, aw)))
+    rate.append(kappa[-1] - _body_turn_rate(beta[-1], alpha[-1], bh, aw))
+    return np.array(beta), np.array(rate)
 
 
 def sideslip_from_speeds(grid: Grid, b: np.ndarray,
@@ -133,19 +149,10 @@ def sideslip_from_speeds(grid: Grid, b: np.ndarray,
     alpha = gaussian_filter1d(np.interp(s, grid.s, alpha_grid), ALPHA_SIGMA / STEP,
                               mode="nearest")
 
-    def rho(beta, k):
-        return _body_turn_rate(beta, float(alpha[k]), ac.main_gear_x, ac.half_track)
-
-    beta = np.empty(s.size)
-    beta[0] = float(_newton(lambda x: _mean_slip(x, kappa[0], ac) - alpha[0],
-                            np.arctan(ac.main_gear_x * kappa[0]) - alpha[0]))
-    rate = np.empty(s.size)
-    for k in range(s.size - 1):
-        h = s[k + 1] - s[k]
-        rate[k] = kappa[k] - rho(beta[k], k)
-        guess = beta[k] + h * rate[k]
-        beta[k + 1] = beta[k] + 0.5 * h * (rate[k] + kappa[k + 1] - rho(guess, k + 1))
-    rate[-1] = kappa[-1] - rho(beta[-1], s.size - 1)
+    beta0 = float(_newton(lambda x: _mean_slip(x, kappa[0], ac) - alpha[0],
+                          np.arctan(ac.main_gear_x * kappa[0]) - alpha[0]))
+    beta, rate = _integrate_sideslip(s.tolist(), kappa.tolist(), alpha.tolist(), beta0,
+                                     ac.main_gear_x, ac.half_track)
     # yaw acceleration is J (rho' b + rho a) with rho = kappa - beta' (smooth: the trailer
     # lag). Differentiate rho itself, so that the effort map's kappa' - beta'' equals rho'.
     rho_rate = np.gradient(gaussian_filter1d(kappa - rate, RHO_SIGMA / STEP, mode="nearest"), s)
