@@ -1,16 +1,20 @@
-"""The sideslip design (model/sideslip.py): eq. (5) solved for the body turn rate, and the
-steady slip in the middle of a long arc."""
+"""The sideslip design (model/sideslip.py): eq. (5) solved for the body turn rate, the
+steady slip in the middle of a long arc, and the compiled recurrences."""
 
 import numpy as np
+import pytest
 from scipy.optimize import brentq
 
+from taxi_planner.compiled import HAVE_NUMBA
 from taxi_planner.model.sideslip import (
     _body_turn_rate,
+    _integrate_sideslip,
     _mean_slip,
     _nose_and_main,
     initial_speeds,
     sideslip_from_speeds,
 )
+from taxi_planner.model.vehicle import _linear_recurrence
 from taxi_planner.params import Params
 from taxi_planner.route.load import RouteInput
 from taxi_planner.route.prepare import prepare_route
@@ -49,3 +53,17 @@ def test_design_carries_the_steady_turn_in_a_long_arc():
     slip = _mean_slip(nodes.beta, grid.curvature - nodes.dbeta, AC)
     assert np.abs(nodes.dbeta[mid]).max() < 1e-6
     np.testing.assert_allclose(slip[mid], need[mid], rtol=1e-5)
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="numba not installed: only the Python path exists")
+def test_compiled_recurrences_equal_their_python():
+    """numba's machine code and the plain Python it compiles give the same numbers."""
+    rng = np.random.default_rng(3)
+    s = np.cumsum(rng.uniform(0.1, 0.3, 500))
+    kappa, alpha = rng.uniform(-0.05, 0.05, 500), rng.uniform(-0.03, 0.03, 500)
+    args = (s, kappa, alpha, 0.01, AC.main_gear_x, AC.half_track)
+    for got, want in zip(_integrate_sideslip(*args), _integrate_sideslip.py_func(*args)):
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-15)
+    decay, rise = rng.uniform(0.9, 1.0, 300), rng.uniform(0.0, 2.0, 300)
+    np.testing.assert_allclose(_linear_recurrence(decay, rise, 5.0),
+                               _linear_recurrence.py_func(decay, rise, 5.0), rtol=1e-13)

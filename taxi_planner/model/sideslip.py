@@ -17,6 +17,7 @@ import math
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
+from ..compiled import compiled
 from ..params import Params
 from ..route.geometry import Grid
 from ..route.operators import (
@@ -94,6 +95,7 @@ def _newton(f, x, *, iterations=40, max_step=0.1):
     return x
 
 
+@compiled
 def _body_turn_rate(beta: float, alpha: float, bh: float, aw: float) -> float:
     """rho (1/m) with _mean_slip(beta, rho) = alpha, in closed form (the ODE's inner loop).
 
@@ -112,20 +114,22 @@ def _body_turn_rate(beta: float, alpha: float, bh: float, aw: float) -> float:
     return -2.0 * qc / (qb + math.copysign(root, qb))
 
 
-def _integrate_sideslip(s: list, kappa: list, alpha: list, beta0: float, bh: float,
-                        aw: float) -> tuple[np.ndarray, np.ndarray]:
+@compiled
+def _integrate_sideslip(s: np.ndarray, kappa: np.ndarray, alpha: np.ndarray, beta0: float,
+                        bh: float, aw: float) -> tuple[np.ndarray, np.ndarray]:
     """beta' = kappa - rho(beta, alpha) from beta0 along s by Heun's method: (beta, beta').
-    A scalar recurrence on Python floats (each step needs the last)."""
-    beta, rate = [beta0], []
-    for k in range(len(s) - 1):
+    A scalar recurrence (each step needs the last), compiled where numba is installed."""
+    n = s.size
+    beta, rate = np.empty(n), np.empty(n)
+    beta[0] = beta0
+    for k in range(n - 1):
         h = s[k + 1] - s[k]
-        r = kappa[k] - _body_turn_rate(beta[k], alpha[k], bh, aw)
-        guess = beta[k] + h * r
-        rate.append(r)
-        beta.append(beta[k] + 0.5 * h * (r + kappa[k + 1]
-                                         - _body_turn_rate(guess, alpha[k + 1], bh, aw)))
-    rate.append(kappa[-1] - _body_turn_rate(beta[-1], alpha[-1], bh, aw))
-    return np.array(beta), np.array(rate)
+        rate[k] = kappa[k] - _body_turn_rate(beta[k], alpha[k], bh, aw)
+        guess = beta[k] + h * rate[k]
+        beta[k + 1] = beta[k] + 0.5 * h * (rate[k] + kappa[k + 1]
+                                           - _body_turn_rate(guess, alpha[k + 1], bh, aw))
+    rate[n - 1] = kappa[n - 1] - _body_turn_rate(beta[n - 1], alpha[n - 1], bh, aw)
+    return beta, rate
 
 
 def sideslip_from_speeds(grid: Grid, b: np.ndarray,
@@ -151,8 +155,7 @@ def sideslip_from_speeds(grid: Grid, b: np.ndarray,
 
     beta0 = float(_newton(lambda x: _mean_slip(x, kappa[0], ac) - alpha[0],
                           np.arctan(ac.main_gear_x * kappa[0]) - alpha[0]))
-    beta, rate = _integrate_sideslip(s.tolist(), kappa.tolist(), alpha.tolist(), beta0,
-                                     ac.main_gear_x, ac.half_track)
+    beta, rate = _integrate_sideslip(s, kappa, alpha, beta0, ac.main_gear_x, ac.half_track)
     # yaw acceleration is J (rho' b + rho a) with rho = kappa - beta' (smooth: the trailer
     # lag). Differentiate rho itself, so that the effort map's kappa' - beta'' equals rho'.
     rho_rate = np.gradient(gaussian_filter1d(kappa - rate, RHO_SIGMA / STEP, mode="nearest"), s)

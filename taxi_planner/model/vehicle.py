@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..compiled import compiled
 from ..params import Aircraft, Apu, Motor
 from ..route.operators import midpoints
 
@@ -279,12 +280,17 @@ def cooling_factors(dt: np.ndarray, motor: Motor):
 def temperature(torque: np.ndarray, dt: np.ndarray, motor: Motor) -> np.ndarray:
     """Critical-point temperature in degC at the grid nodes: eq. (13) solved exactly per
     interval for the torque held over it (one per interval), from motor.start_temperature."""
-    heat = dt * torque * torque  # N^2 m^2 s per interval
     decay, gain = cooling_factors(dt, motor)
-    amb = motor.ambient_temperature
-    theta = np.empty(dt.size + 1)
-    theta[0] = motor.start_temperature
-    for i in range(dt.size):
-        rise = motor.heat_coefficient * gain[i] * heat[i]
-        theta[i + 1] = amb + (theta[i] - amb) * decay[i] + rise
-    return theta
+    rise = motor.heat_coefficient * gain * (dt * torque * torque)  # heat in N^2 m^2 s
+    return motor.ambient_temperature + _linear_recurrence(
+        decay, rise, motor.start_temperature - motor.ambient_temperature)
+
+
+@compiled
+def _linear_recurrence(decay: np.ndarray, rise: np.ndarray, x0: float) -> np.ndarray:
+    """x_0 = x0, x_k+1 = decay_k x_k + rise_k (compiled where numba is installed)."""
+    x = np.empty(decay.size + 1)
+    x[0] = x0
+    for i in range(decay.size):
+        x[i + 1] = x[i] * decay[i] + rise[i]
+    return x

@@ -1,0 +1,19 @@
+"""Optional compilation of scalar inner loops with numba (the `fast` extra, issue 9).
+
+`compiled(fn)` is numba's `njit(cache=True)(fn)` where numba is installed, else `fn` itself:
+the same Python runs either way (numba keeps it as `.py_func`, which the tests compare).
+"""
+
+from __future__ import annotations
+
+try:
+    from numba import njit
+
+    HAVE_NUMBA = True
+except ImportError:  # plain Python: the same results, slower
+    HAVE_NUMBA = False
+
+
+def compiled(fn):
+    """fn compiled to machine code (cached on disk) if numba is installed, else fn."""
+    return njit(cache=True)(fn) if HAVE_NUMBA else fn
