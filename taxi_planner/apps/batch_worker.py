@@ -11,13 +11,10 @@ from __future__ import annotations
 import time
 import warnings
 
-from ..errors import InfeasibleError, InputError, VerificationError
+from ..errors import USER_ERRORS
 from ..params import Params
 from ..plan import plan_route
 from ..route.load import RouteInput
-
-FAILURE_KINDS = ((InputError, "input"), (InfeasibleError, "infeasible"),
-                 (VerificationError, "verification"))
 
 
 def failure(kind: str, message: str, latency: float = float("nan"),
@@ -45,9 +42,8 @@ class PlannerWorker:
             plan = plan_route(route, self.params.replace("planner", epsilon=epsilon))
         except Exception as exc:  # noqa: BLE001 - one route's failure never stops a batch
             latency, cpu = time.perf_counter() - started, time.process_time() - cpu
-            for kind, name in FAILURE_KINDS:
-                if isinstance(exc, kind):
-                    return failure(name, str(exc), latency, cpu)
+            if isinstance(exc, USER_ERRORS):
+                return failure(exc.kind, str(exc), latency, cpu)
             return failure("internal", f"internal error: {type(exc).__name__}: {exc}", latency,
                            cpu)
         s = plan.summary

@@ -3,17 +3,14 @@
 import argparse
 import json
 
-from ..errors import InfeasibleError, InputError, VerificationError
-
-EXIT_CODES = ((InputError, 2), (InfeasibleError, 3), (VerificationError, 4))
+from ..errors import USER_ERRORS, InputError
 
 
 def report(exc: BaseException, stream) -> int:
     """Print the one-line message for a user and return the process exit code."""
-    for kind, code in EXIT_CODES:
-        if isinstance(exc, kind):
-            print(f"error: {exc}", file=stream)
-            return code
+    if isinstance(exc, USER_ERRORS):
+        print(f"error: {exc}", file=stream)
+        return exc.exit_code
     if isinstance(exc, TimeoutError):
         print(f"error: {exc}", file=stream)
         return 1

@@ -22,6 +22,8 @@ from pathlib import Path
 
 PARENT_POLL = 0.2  # s: the child exits this soon after its parent died
 NICENESS = 10  # the solve yields the CPU to the node (its timers, a prompt exit on SIGINT)
+# plan_status values of the core's error kinds (README, "The planner node")
+STATUS_OF_KIND = {"input": "rejected", "infeasible": "infeasible", "verification": "failed"}
 
 
 class SolveProcess:
@@ -104,19 +106,15 @@ def _watch_parent(parent: int) -> None:
 
 
 def _run_job(job: str) -> tuple:
-    from ..errors import InfeasibleError, InputError, VerificationError
+    from ..errors import USER_ERRORS
     from ..plan import plan_route
 
     with open(job, "rb") as fh:
         route, params = pickle.load(fh)
     try:
         return ("ok", plan_route(route, params))
-    except InputError as exc:
-        return ("error", "rejected", str(exc))
-    except InfeasibleError as exc:
-        return ("error", "infeasible", str(exc))
-    except VerificationError as exc:
-        return ("error", "failed", str(exc))
+    except USER_ERRORS as exc:
+        return ("error", STATUS_OF_KIND[exc.kind], str(exc))
     except Exception as exc:  # noqa: BLE001 - the node reports it and carries on
         return ("error", "internal", f"internal error on this route: {type(exc).__name__}: "
                                      f"{exc}")

@@ -116,8 +116,8 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
           beta_trust: float = BETA_TRUST, limits: LimitRows | None = None) -> Solution:
     """Solve eq. (33) on the grid with objective eps*C_T + (1-eps)*C_F.
 
-    effort: the effort map at the interval midpoints (model.interval_effort_map), one row per
-    interval.
+    effort: the effort map at the interval midpoints (model.effort_map of the interval
+    curvature), one row per interval.
 
     tangent_at: None applies the paper's power line (28); an array of b (m^2/s^2) per node
     applies the tangent of the exact power limit (12) there instead, for each wheel.
