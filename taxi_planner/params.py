@@ -22,6 +22,7 @@ CORNERING_MODELS = ("sideslip", "paper")
 POWER_MODELS = ("exact", "line")
 SMOOTHING = ("auto", "fillet", "spline")
 THERMAL_LIMITS = ("temperature", "none")
+SOLVERS = ("auto", "clarabel", "cvxpy")  # solve.backends.BACKENDS; auto: solve.backends.AUTO
 
 
 def _p(default, unit, lo, hi, doc, source, *, lo_open=False, nullable=False, choices=None):
@@ -173,6 +174,9 @@ class Planner:
     power_model: str = _p("exact", "", None, None, "motor power limit: exact eq. (12) by "
                           "sequential tangents, or the paper's line eq. (28)", "model notes 7",
                           choices=POWER_MODELS)
+    solver: str = _p("auto", "", None, None, "convex solver back end: clarabel (direct "
+                     "scipy.sparse build, Clarabel), cvxpy (the readable reference model), or "
+                     "auto (the fastest: clarabel)", "issue 9", choices=SOLVERS)
 
 
 SECTIONS: dict[str, type] = {"aircraft": Aircraft, "motor": Motor, "apu": Apu,

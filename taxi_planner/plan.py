@@ -21,7 +21,8 @@ from .route.geometry import Grid
 from .route.load import RouteInput
 from .route.operators import midpoints
 from .route.prepare import prepare_route
-from .solve.cvxpy_backend import BETA_TRUST, LimitRows, solve
+from .solve.backends import solve
+from .solve.cvxpy_backend import BETA_TRUST, LimitRows
 from .solve.diagnose import (
     diagnose_infeasible,
     diagnose_limits,

@@ -1,0 +1,31 @@
+"""The solver back ends of eq. (33), by the name `planner.solver` gives (params.SOLVERS).
+
+Each takes the arguments of cvxpy_backend.solve and returns its Solution. A new back end is
+one entry in BACKENDS (and its name in params.SOLVERS).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from ..model.vehicle import EffortMap
+from ..params import Params
+from ..route.geometry import Grid
+from . import clarabel_backend, cvxpy_backend
+from .cvxpy_backend import Solution
+
+BACKENDS: dict[str, Callable[..., Solution]] = {
+    "clarabel": clarabel_backend.solve,  # direct scipy.sparse build, Clarabel
+    "cvxpy": cvxpy_backend.solve,  # the readable reference model
+}
+AUTO = "clarabel"  # the fastest back end that supports every model
+
+
+def backend(name: str) -> Callable[..., Solution]:
+    """The solve function of a back end name (or auto)."""
+    return BACKENDS[AUTO if name == "auto" else name]
+
+
+def solve(grid: Grid, effort: EffortMap, params: Params, *args, **kwargs) -> Solution:
+    """cvxpy_backend.solve's problem, by the back end params.planner.solver names."""
+    return backend(params.planner.solver)(grid, effort, params, *args, **kwargs)

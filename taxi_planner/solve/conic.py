@@ -1,0 +1,327 @@
+"""Eq. (33) as plain conic data: min q^T x s.t. A x + s = b, s in K, built with scipy.sparse.
+
+The same problem as cvxpy_backend.solve (its docstring: the staggered discretisation, the
+scaling of model notes 6), with the equalities eliminated by substitution, so that the
+cone K is only a nonnegative orthant and second-order cones:
+- the efforts T_l, T_r, F_yf are affine in (b, beta) through the effort map, eqs. (23)-(25);
+- b at the first and last node is fixed by the boundary speeds, theta at the first node by the
+  start temperature.
+The variables are b at the interior nodes, the free sideslip beta, the epigraph variables
+(sqrt b, the inverse interval speed, the interval heats, theta, the positive torque parts,
+|diff a| of the smoothing term) and the slacks; `ConicProblem.layout` names their index slices.
+Any conic solver that takes nonnegative and second-order cones can solve it (clarabel_backend;
+an interior-point method of its own).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..model.vehicle import EffortMap, wheel_speed_factors
+from ..params import Params
+from ..route.geometry import Grid
+from ..route.operators import (
+    interval_derivative_matrix,
+    interval_second_derivative_matrix,
+    midpoints,
+)
+from .affine import Affine, stack
+from .cvxpy_backend import (
+    BETA_MAX,
+    BETA_TRUST,
+    LIMIT_WEIGHT,
+    REVERSAL_ROW_SHARE,
+    SMOOTHING,
+    LimitRows,
+    Solution,
+    power_tangent,
+)
+
+
+@dataclass(frozen=True)
+class ConicProblem:
+    """min q^T x  s.t.  A x + s = b,  s in K = R+^n_nonneg x SOC(soc_dims[0]) x SOC(...) ...
+
+    q: (n_var,) objective; A: (n_rows, n_var) scipy.sparse csc; b: (n_rows,).
+    Rows in cone order: the first n_nonneg rows are nonnegative (s >= 0), then each
+    second-order cone's rows contiguous, soc_dims[k] of them, the first its "t":
+    s = (t, u), ||u|| <= t. There are no equality rows.
+    layout: variable family -> its slice of x (unpack); every family is scaled to order 1.
+    """
+
+    q: np.ndarray
+    A: sp.csc_matrix
+    b: np.ndarray
+    n_nonneg: int
+    soc_dims: tuple[int, ...]
+    layout: dict[str, slice]
+
+    def unpack(self, x: np.ndarray) -> dict[str, np.ndarray]:
+        """x split into its variable families."""
+        return {name: x[where] for name, where in self.layout.items()}
+
+
+@dataclass(frozen=True)
+class Readout:
+    """The quantities of a Solution as affine functions of the variables (SI units)."""
+
+    quantities: dict[str, Affine]
+    limit_names: tuple[str, ...]
+    elastic: bool
+    free: bool
+    heat: bool
+
+    def solution(self, problem: ConicProblem, x: np.ndarray, status: str, solve_time: float,
+                 setup_time: float) -> Solution:
+        """The Solution at the solver's x (status optimal or optimal_inaccurate)."""
+
+        def get(name: str) -> np.ndarray:
+            return self.quantities[name].value(x)
+
+        heat = (float(get("heat_l")[0]), float(get("heat_r")[0])) if self.heat else (
+            np.nan, np.nan)
+        return Solution(
+            status=status, objective=float(get("objective")[0]), b=get("b"), a=get("a"),
+            torque_l=get("torque_l"), torque_r=get("torque_r"), nose_force=get("nose_force"),
+            travel_time=float(get("travel_time")[0]), drive_fuel=float(get("drive_fuel")[0]),
+            heat=heat, solve_time=solve_time, setup_time=setup_time,
+            slack=np.maximum(get("sigma"), 0.0) if self.elastic else None,
+            beta=get("beta") if self.free else None,
+            limit_slack={k: np.maximum(x[problem.layout[f"slack_{k}"]], 0.0)
+                         for k in self.limit_names})
+
+
+def failed(status: str, n: int, solve_time: float, setup_time: float) -> Solution:
+    """A Solution without values, as cvxpy_backend returns one."""
+    nan = np.full(n, np.nan)
+    return Solution(status, np.nan, nan, nan, nan, nan, nan, np.nan, np.nan, (np.nan, np.nan),
+                    solve_time, setup_time)
+
+
+def valid_effort_map(effort: EffortMap) -> bool:
+    """All the effort map's coefficients are finite."""
+    coefficients = [effort.A, effort.B, effort.C, effort.D_beta, effort.D_dbeta, effort.D_ddbeta]
+    return all(np.all(np.isfinite(c)) for c in coefficients if c is not None)
+
+
+class _Builder:
+    """Variables (in layout order) and cone rows, each row an Affine expression."""
+
+    def __init__(self) -> None:
+        self.layout: dict[str, slice] = {}
+        self.width = 0
+        self.nonneg_rows: list[Affine] = []
+        self.socs: list[tuple[Affine, ...]] = []
+
+    def variable(self, name: str, size: int, nonneg: bool = False) -> Affine:
+        self.layout[name] = slice(self.width, self.width + size)
+        x = Affine.variable(self.width, size)
+        self.width += size
+        if nonneg:
+            self.nonneg(x)
+        return x
+
+    def nonneg(self, *rows: Affine) -> None:
+        """rows >= 0 elementwise."""
+        self.nonneg_rows.extend(rows)
+
+    def abs_le(self, x: Affine, bound) -> None:
+        """|x| <= bound elementwise."""
+        self.nonneg(bound - x, bound + x)
+
+    def rotated_soc(self, x: Affine, y: Affine, z: Affine) -> None:
+        """z^2 <= x y with x, y >= 0, elementwise, as ||(2 z, x - y)|| <= x + y."""
+        self.socs.append((x + y, 2 * z, x - y))
+
+    def problem(self, objective: Affine) -> ConicProblem:
+        nonneg = stack(self.nonneg_rows)
+        cones = [stack(cone, interleave=True) for cone in self.socs]
+        rows = stack([nonneg, *cones])
+        soc_dims = tuple(len(cone) for cone in self.socs for _ in range(cone[0].rows))
+        # s = G x + h in K is A x + s = b with A = -G, b = h
+        a_matrix = sp.csc_matrix((-rows.val, (rows.row, rows.col)),
+                                 shape=(rows.rows, self.width))
+        return ConicProblem(q=objective.matrix(self.width).toarray().ravel(), A=a_matrix,
+                            b=rows.const,
+                            n_nonneg=nonneg.rows, soc_dims=soc_dims, layout=dict(self.layout))
+
+
+def _pinned(var: Affine, n: int, first: float, last: float | None = None) -> Affine:
+    """A node vector of n entries: first (and last) fixed, the others the entries of var."""
+    inner = np.arange(1, n - (last is not None))
+    embed = sp.csr_matrix((np.ones(inner.size), (inner, np.arange(inner.size))),
+                          shape=(n, inner.size))
+    const = np.zeros(n)
+    const[0] = first
+    if last is not None:
+        const[-1] = last
+    return embed @ var + const
+
+
+def build(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
+          heat_limit: float | None, tangent_at: np.ndarray | None = None,
+          elastic: float | None = None, beta_hat: np.ndarray | None = None,
+          beta_trust: float = BETA_TRUST, limits: LimitRows | None = None
+          ) -> tuple[ConicProblem, Readout]:
+    """Eq. (33) on the grid as conic data; the arguments as cvxpy_backend.solve's."""
+    ac, mo, apu, pl = params.aircraft, params.motor, params.apu, params.planner
+    n, ds = grid.n_points, grid.ds
+    v_ref = float(np.max(grid.speed_limit))
+    b_ref, t_ref, f_ref = v_ref**2, mo.torque_max, ac.nose_force_max
+    m = n - 1  # intervals: the efforts are held over each
+    cones = _Builder()
+    ones = np.ones(m)
+
+    # b / v_ref^2 at the nodes, the ends fixed by the boundary speeds
+    bt = _pinned(cones.variable("b", n - 2), n, pl.start_speed**2 / b_ref,
+                 pl.end_speed**2 / b_ref)
+    free = effort.D_beta is not None
+    if free:
+        beta = cones.variable("beta", n)  # at the nodes
+    c = cones.variable("c", n)  # c <= sqrt(b) / v_ref
+    d = cones.variable("d", m)  # d >= v_ref / (sqrt b_i + sqrt b_i+1)
+    sigma = cones.variable("sigma", m, nonneg=True) if elastic is not None else 0.0
+    b = b_ref * bt
+    # eq. (18) per interval, exactly: constant a over the interval, b_mid the ends' mean
+    a = (b_ref / (2 * ds)) * bt.diff()
+    b_mid = midpoints(b)
+    if free:
+        beta_mid = midpoints(beta)
+        dbeta = interval_derivative_matrix(grid.s) @ beta
+        ddbeta = interval_second_derivative_matrix(grid.s) @ beta
+
+    def affine(col: int) -> Affine:
+        out = effort.A[:, col] * a + effort.B[:, col] * b_mid + effort.C[:, col]
+        if free:
+            out = (out + effort.D_beta[:, col] * beta_mid + effort.D_dbeta[:, col] * dbeta
+                   + effort.D_ddbeta[:, col] * ddbeta)
+        return out
+
+    # eqs. (23)-(25) through the effort map at the interval midpoints, scaled by the bounds
+    tl, tr, f = (affine(col).compact() / bound for col, bound in enumerate((t_ref, t_ref, f_ref)))
+    # eq. (34) speed limits
+    cones.nonneg(grid.speed_limit**2 / b_ref - bt)
+    # eq. (11) torque bounds and the nose-gear bound (elastic: plus slack)
+    for effort_row in (tl, tr, f):
+        cones.abs_le(effort_row, 1 + sigma)
+    # eq. (30) epigraphs: c^2 <= b, d (c_i + c_i+1) >= 1
+    cones.rotated_soc(bt, Affine.constant(np.ones(n)), c)
+    c_sum = c[:-1] + c[1:]
+    cones.rotated_soc(d, c_sum, Affine.constant(ones))
+    if free:
+        cones.abs_le(beta, BETA_MAX)
+        cones.abs_le(beta - beta_hat, beta_trust)
+    # the power limit holds at both ends' speeds of each interval: for a torque held over the
+    # interval that is the whole interval (the speed is monotone in it)
+    if tangent_at is None:
+        # eq. (28) power line, applied to driving and braking as in (33)
+        power_line = 1 - mo.power_slope * (b - mo.power_knee) / t_ref
+        for end in (power_line[:-1], power_line[1:]):
+            cones.abs_le(tl, end + sigma)
+            cones.abs_le(tr, end + sigma)
+    else:
+        # eq. (12) with the wheel speeds (1 -/+ a kappa) v / R_R, as tangents at tangent_at
+        for tt, factor in zip((tl, tr), wheel_speed_factors(grid.curvature, ac)):
+            top, k = power_tangent(tangent_at, factor, params)
+            cap = (top - k * (b - tangent_at)) / t_ref
+            cones.abs_le(tt, cap[:-1] + sigma)
+            cones.abs_le(tt, cap[1:] + sigma)
+
+    travel_time = (2 / v_ref) * d.dot(ds)  # eq. (30)
+    drive_fuel = Affine.constant(np.zeros(1))
+    if epsilon < 1:
+        pos_l = cones.variable("pos_l", m, nonneg=True)
+        pos_r = cones.variable("pos_r", m, nonneg=True)
+        cones.nonneg(pos_l - tl, pos_r - tr)
+        # eq. (32): c_1 / R_R * integral of (T_l^+ + T_r^+) ds, exact for held torques
+        drive_fuel = (apu.fuel_per_watt * t_ref / ac.wheel_radius) * (pos_l + pos_r).dot(ds)
+    limits = limits or LimitRows()
+    heat_scale = t_ref**2 / v_ref
+    quantities: dict[str, Affine] = {}
+    heats: list[Affine] = []
+    if heat_limit is not None or limits.thermal is not None:
+        # the heat of each interval, dt T^2 = 2 ds T^2 / (sqrt b_i + sqrt b_i+1), is
+        # heat_scale * ds * g with g * (c_i + c_i+1) >= 2 T^2
+        for side, tt in (("l", tl), ("r", tr)):
+            g = cones.variable(f"g_{side}", m)
+            cones.rotated_soc(g, c_sum, np.sqrt(2) * tt)
+            heats.append(g)
+    if heat_limit is not None:
+        # eq. (29): the sum of the interval heats, row scaled to order 1
+        for side, g in zip("lr", heats):
+            quantities[f"heat_{side}"] = heat_scale * g.dot(ds)
+            cones.nonneg(1 - (heat_scale / heat_limit) * g.dot(ds))
+    slacks: dict[str, Affine] = {}
+
+    def slack(name: str, size: int) -> Affine:
+        slacks[name] = cones.variable(f"slack_{name}", size, nonneg=True)
+        return slacks[name]
+
+    if limits.thermal is not None:
+        # eq. (13) per interval, theta in units of (theta_max - theta_amb) above ambient:
+        # theta_k+1 >= decay theta_k + k_h gain heat_k. Exact where it is tight, and theta is
+        # only bounded from above, so any feasible theta bounds the true temperature.
+        decay, gain = limits.thermal
+        span = mo.temperature_max - mo.ambient_temperature
+        rise = slack("temperature", n)
+        for side, g in zip("lr", heats):
+            theta = _pinned(cones.variable(f"theta_{side}", n - 1), n,
+                            (mo.start_temperature - mo.ambient_temperature) / span)
+            cones.nonneg(theta[1:] - decay * theta[:-1]
+                         - (mo.heat_coefficient * heat_scale / span * gain * ds) * g,
+                         1 + rise - theta)
+    if limits.dt_tangent is not None and m > 1:
+        dt0, g_lo, g_hi, b_hat = limits.dt_tangent
+        # the time between neighbouring intervals' midpoints, (dt_k + dt_k+1) / 2, by the
+        # tangent of the interval times (a lower bound, so every rate bound below is
+        # conservative), as a fraction of its value at b_hat
+        dt_tan = dt0 + g_lo * (b[:-1] - b_hat[:-1]) + g_hi * (b[1:] - b_hat[1:])
+        gap0 = midpoints(dt0)
+        gap_rel = (0.5 / gap0) * (dt_tan[:-1] + dt_tan[1:])
+        if pl.jerk_max is not None:  # |a_k+1 - a_k| <= j_max * gap
+            cones.abs_le(a.diff() / (pl.jerk_max * gap0), gap_rel + slack("jerk", m - 1))
+    if limits.steering is not None:
+        delta0, d_force, d_beta, d_dbeta, force0, beta0, dbeta0 = limits.steering
+        delta = delta0 + d_force * (f_ref * f - force0)  # eq. (4) linearised
+        if free:
+            delta = delta + d_beta * (beta_mid - beta0) + d_dbeta * (dbeta - dbeta0)
+        if ac.steering_angle_max is not None:
+            cones.abs_le(delta / ac.steering_angle_max, 1 + slack("steering_angle", m))
+        if ac.steering_rate_max is not None and limits.dt_tangent is not None and m > 1:
+            cones.abs_le(delta.diff() / (ac.steering_rate_max * gap0),
+                         gap_rel + slack("steering_rate", m - 1))
+    if limits.reversal is not None:
+        # d (x_k+1 - x_k) >= -10 % of the bound on the steps of earlier reversals
+        # (model.flyability.reversal_rows); scaled, the bound is 1
+        for name, x, (steps, dirs) in zip(("reversal_nose_force", "reversal_torque"),
+                                          (f, tr - tl), limits.reversal):
+            if steps.size:
+                cones.nonneg(dirs * (x[steps + 1] - x[steps]) + REVERSAL_ROW_SHARE
+                             + slack(name, steps.size))
+    fuel = apu.idle_fuel_flow * travel_time + drive_fuel  # eq. (32)
+    objective = epsilon * travel_time + (1 - epsilon) * fuel  # eq. (33)
+    t_nominal = float(grid.s[-1] / v_ref)  # objective scale: the cost of a plan at v_ref
+    cost_scale = (epsilon + (1 - epsilon) * apu.idle_fuel_flow) * t_nominal
+    scaled = objective / cost_scale
+    if elastic is not None:
+        scaled = scaled + elastic * sigma.total()
+    for rows in slacks.values():
+        scaled = scaled + LIMIT_WEIGHT * rows.total()
+    if m > 1:
+        # a tiny total variation of a picks the smooth optimum (cvxpy_backend.solve):
+        # |diff a| <= u, SMOOTHING * sum u
+        u = cones.variable("abs_da", m - 1)
+        cones.abs_le(a.diff(), u)
+        scaled = scaled + SMOOTHING * u.total()
+    quantities.update(objective=objective, b=b, a=a, torque_l=t_ref * tl, torque_r=t_ref * tr,
+                      nose_force=f_ref * f, travel_time=travel_time, drive_fuel=drive_fuel)
+    if elastic is not None:
+        quantities["sigma"] = sigma
+    if free:
+        quantities["beta"] = beta
+    readout = Readout(quantities, tuple(slacks), elastic is not None, free,
+                      heat_limit is not None)
+    return cones.problem(scaled), readout
