@@ -114,7 +114,7 @@ def test_clarabel_duality_gap_certificate(reference_route, monkeypatch):
         return solve(self, *args, **kwargs)
 
     monkeypatch.setattr(cp.Problem, "solve", recording)
-    plan_route(reference_route, LINE.replace("planner", epsilon=0.0))
+    plan_route(reference_route, LINE.replace("planner", epsilon=0.0, solver="cvxpy"))
     assert len(problems) == 1  # the paper model with the line: one convex solve
     problem = problems[0]
     data, chain, _ = problem.get_problem_data(cp.CLARABEL)

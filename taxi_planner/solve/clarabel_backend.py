@@ -30,16 +30,17 @@ STATUS = {
     "MaxIterations": "user_limit",
     "MaxTime": "user_limit",
 }
-# Iterative refinement of the KKT solves costs about half of each iteration here and does not
-# change the optimum at the requested 1e-6 gap (measured: README, "Solver back ends").
-SETTINGS = dict(SOLVER_OPTS, iterative_refinement_enable=False)
+# Beyond the tolerances (cvxpy_backend.SOLVER_OPTS, shared by the back ends): iterative
+# refinement of the KKT solves costs about half of each iteration here and does not change
+# the optimum at the requested 1e-6 gap (measured: README, "Solver back ends").
+TUNING = dict(iterative_refinement_enable=False)
 
 
 def settings(**overrides) -> clarabel.DefaultSettings:
-    """Clarabel's settings: SETTINGS with overrides."""
+    """Clarabel's settings: SOLVER_OPTS and TUNING, with overrides."""
     out = clarabel.DefaultSettings()
     out.verbose = False
-    for key, value in {**SETTINGS, **overrides}.items():
+    for key, value in {**SOLVER_OPTS, **TUNING, **overrides}.items():
         setattr(out, key, value)
     return out
 

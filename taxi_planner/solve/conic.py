@@ -211,9 +211,9 @@ def build(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     cones.rotated_soc(bt, Affine.constant(np.ones(n)), c)
     c_sum = c[:-1] + c[1:]
     cones.rotated_soc(d, c_sum, Affine.constant(ones))
-    if free:
-        cones.abs_le(beta, BETA_MAX)
-        cones.abs_le(beta - beta_hat, beta_trust)
+    if free:  # |beta| <= BETA_MAX and |beta - beta_hat| <= beta_trust, as one interval
+        cones.nonneg(beta - np.maximum(beta_hat - beta_trust, -BETA_MAX),
+                     np.minimum(beta_hat + beta_trust, BETA_MAX) - beta)
     # the power limit holds at both ends' speeds of each interval: for a torque held over the
     # interval that is the whole interval (the speed is monotone in it)
     if tangent_at is None:

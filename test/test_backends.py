@@ -1,0 +1,207 @@
+"""Every solver back end gives the plans of the cvxpy reference model (issue 9).
+
+The test problems are the planner's own: the solves that plan_route poses (recorded), on the
+reference route with the paper's model (Table II: power line (28), eps 0 and 1, the heat
+budget (29)) and with the default model (first solve), on a short route through the whole
+sequential loop with every flyability limit (a later solve with thermal, tangent, steering
+and reversal rows), an elastic solve whose slack is nonzero, and an infeasible one. Each back
+end must reach the reference's optimum to 1e-6 relative with the same status.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import PAPER
+
+from taxi_planner import plan as plan_module
+from taxi_planner.apps.table2 import HEAT_LIMIT_HT, table2_params
+from taxi_planner.errors import InfeasibleError
+from taxi_planner.params import SOLVERS, Params
+from taxi_planner.plan import plan_route
+from taxi_planner.route.load import RouteInput
+from taxi_planner.route.reference import ReferenceRoute
+from taxi_planner.solve import conic, cvxpy_backend
+from taxi_planner.solve.backends import AUTO, BACKENDS, backend
+from taxi_planner.solve.cvxpy_backend import LIMIT_WEIGHT, SMOOTHING
+
+REFERENCE = "cvxpy"
+OTHERS = [name for name in BACKENDS if name != REFERENCE]
+OBJECTIVE_TOL = 1e-6  # relative, the issue's
+# The comparisons solve to a 1e-7 gap: at the planner's own 1e-6 (SOLVER_OPTS) each answer
+# lies within 1e-6 of the optimum, so two of them differ by up to a few 1e-6 (observed
+# 3.5e-6); at 1e-7 they agree to about 1e-7.
+TIGHT = dict(tol_gap_abs=1e-7, tol_gap_rel=1e-7, tol_feas=1e-8)
+# a short route with two right-angle corners (fillets of R = 16 m): 89 grid points
+CORNERS = RouteInput(np.array([0.0, 400.0, 400.0, 700.0]), np.array([0.0, 0.0, 300.0, 300.0]),
+                     "corners")
+# the reference route's first turn between halves of its first two straights: 298 points
+_REF = ReferenceRoute()
+FIRST_TURN = RouteInput(*ReferenceRoute(
+    straights=(_REF.straights[0] * 0.5, _REF.straights[1] * 0.5), radii=_REF.radii[:1],
+    angles_deg=_REF.angles_deg[:1]).points(), "first turn")
+
+
+class _Enough(Exception):
+    pass
+
+
+def recorded_solves(route: RouteInput, params: Params, monkeypatch,
+                    count: int | None = None) -> list[tuple]:
+    """The (args, kwargs) of every convex solve that planning the route poses (the sequential
+    loop's and the diagnosis's), or of the first `count`, solved along the way by the
+    reference (so that the problems do not depend on the back ends under test)."""
+    calls = []
+    real = plan_module.solve
+
+    def recording(*args, **kwargs):
+        if len(calls) == count:
+            raise _Enough
+        calls.append((args, kwargs))
+        return real(*args, **kwargs)
+
+    with monkeypatch.context() as patch:
+        patch.setattr(plan_module, "solve", recording)
+        patch.setattr("taxi_planner.solve.diagnose.solve", recording)
+        try:
+            plan_route(route, params.replace("planner", solver=REFERENCE))
+        except (InfeasibleError, _Enough):
+            pass
+    return calls
+
+
+def solver_objective(call, sol) -> float:
+    """The objective each back end minimises (cvxpy_backend.solve): eq. (33) over its scale,
+    plus the elastic and limit penalties and the smoothing term, at the solution."""
+    grid, _, params, epsilon = call[0][:4]
+    elastic = call[1].get("elastic") or 0.0
+    cost_scale = (epsilon + (1 - epsilon) * params.apu.idle_fuel_flow) * (
+        grid.s[-1] / grid.speed_limit.max())
+    return float(sol.objective / cost_scale
+                 + (0.0 if sol.slack is None else elastic * sol.slack.sum())
+                 + LIMIT_WEIGHT * sum(v.sum() for v in sol.limit_slack.values())
+                 + SMOOTHING * np.abs(np.diff(sol.a)).sum())
+
+
+def same_optimum(call, status: str = "optimal"):
+    """Every back end against the reference on one recorded solve, at TIGHT tolerances: the
+    reference's status is `status`; each back end's status, its objective and its solver
+    objective (with the penalties; 1e-6 relative) are the same."""
+    args, kwargs = call
+    with pytest.MonkeyPatch.context() as patch:
+        for key, value in TIGHT.items():
+            patch.setitem(cvxpy_backend.SOLVER_OPTS, key, value)
+        ref = backend(REFERENCE)(*args, **kwargs)
+        sols = {name: backend(name)(*args, **kwargs) for name in OTHERS}
+    assert ref.status == status
+    for name, sol in sols.items():
+        assert sol.status == ref.status, name
+        if status != "optimal":
+            continue
+        assert solver_objective(call, sol) == pytest.approx(solver_objective(call, ref),
+                                                            rel=OBJECTIVE_TOL), name
+        if ref.slack is None or ref.slack.max() < 1e-6:
+            assert sol.objective == pytest.approx(ref.objective, rel=OBJECTIVE_TOL), name
+        # time and drive fuel each only to what 1e-6 of the objective leaves them: the
+        # drive fuel is a small share of the fuel objective
+        assert sol.travel_time == pytest.approx(ref.travel_time, rel=1e-4), name
+        assert sol.drive_fuel == pytest.approx(ref.drive_fuel, rel=1e-4, abs=1e-9), name
+    return ref, sols
+
+
+@pytest.fixture(scope="module")
+def reference_calls(reference_route):
+    """The first solve on the reference route: the paper model with the power line (eps 0;
+    eps 1 and 0 with the heat budget) and the default model."""
+    with pytest.MonkeyPatch.context() as patch:
+        return {name: recorded_solves(reference_route, params, patch, 1)[0] for name, params in (
+            ("C", table2_params()),
+            *((name, table2_params().replace("planner", epsilon=eps, heat_limit=HEAT_LIMIT_HT))
+              for name, eps in (("HT", 1.0), ("HC", 0.0))),
+            ("default", Params()))}
+
+
+@pytest.mark.parametrize("case", ["C", "HT", "HC", "default"])
+def test_reference_route_solves(reference_calls, case):
+    ref, sols = same_optimum(reference_calls[case])
+    if case in ("HT", "HC"):  # the heat budget binds, and each back end reports its heats
+        for sol in sols.values():
+            assert sol.heat == pytest.approx(ref.heat, rel=1e-4)
+            assert max(sol.heat) == pytest.approx(HEAT_LIMIT_HT, rel=1e-5)
+
+
+@pytest.fixture(scope="module")
+def loop_calls():
+    """Every solve of the sequential loop on the short route, the motors limited to 30 degC
+    so that the temperature rows (13) enter."""
+    params = Params().replace("motor", temperature_max=30.0)
+    with pytest.MonkeyPatch.context() as patch:
+        return recorded_solves(CORNERS, params, patch)
+
+
+def test_first_and_later_solves_of_the_sequential_loop(loop_calls):
+    first, later = loop_calls[0], loop_calls[-1]
+    limits = later[1]["limits"]
+    # the later solve carries every kind of limit row
+    assert limits.thermal is not None and limits.dt_tangent is not None
+    assert limits.steering is not None
+    assert sum(steps.size for steps, _ in limits.reversal) > 0
+    assert later[1]["tangent_at"] is not None and later[1]["elastic"] is not None
+    for call in (first, later):
+        ref, sols = same_optimum(call)
+        for sol in sols.values():
+            assert np.abs(sol.b - ref.b).max() < 1e-3 * ref.b.max()
+
+
+def test_elastic_solve_with_slack(monkeypatch):
+    """Motors barely stronger than the rolling resistance needs (2.4 kN m each): the first
+    elastic solve needs slack (at the start, observed 1.6 of T_max); the back ends agree on
+    the elastic optimum and on the slack."""
+    params = Params().replace("motor", torque_max=2450.0)
+    call = recorded_solves(CORNERS, params, monkeypatch, 1)[0]
+    assert call[1]["elastic"] is not None
+    ref, sols = same_optimum(call)
+    assert ref.slack.max() > 0.1
+    for sol in sols.values():
+        assert np.abs(sol.slack - ref.slack).max() < 1e-3
+
+
+def test_infeasible_problem_has_the_same_status(monkeypatch):
+    """The paper model with a heat budget no plan can keep (eq. 29)."""
+    params = PAPER.replace("planner", epsilon=1.0, heat_limit=1e9)
+    same_optimum(recorded_solves(CORNERS, params, monkeypatch, 1)[0], status="infeasible")
+
+
+@pytest.mark.parametrize("name", OTHERS)
+def test_whole_plans_agree(name):
+    """plan_route with each back end against the reference, with the planner's settings: the
+    paper cornering model with the exact power limit (sequential tangents) on the first turn
+    of the reference route to 1e-5 (observed 2e-8), and the default model on the corners to
+    the loop's own tolerance (plan.SEQ_TOL): its reversal rows are collected from the
+    iterates, so they and the plan depend on the solver's last digits (observed 4.5e-5)."""
+    for route, params, tol in ((FIRST_TURN, PAPER, 1e-5),
+                               (CORNERS, Params(), plan_module.SEQ_TOL)):
+        ref = plan_route(route, params.replace("planner", solver=REFERENCE)).summary
+        mine = plan_route(route, params.replace("planner", solver=name)).summary
+        for key in ("travel_time_s", "fuel_kg"):
+            assert mine[key] == pytest.approx(ref[key], rel=tol), (name, key)
+
+
+def test_conic_problem_has_the_declared_form(reference_calls):
+    """Nonnegative rows, then second-order cones, no equalities; the layout covers x."""
+    args, kwargs = reference_calls["default"]
+    problem, _ = conic.build(*args, **kwargs)
+    rows, width = problem.A.shape
+    assert problem.A.format == "csc" and problem.q.shape == (width,)
+    assert problem.b.shape == (rows,) and problem.n_nonneg + sum(problem.soc_dims) == rows
+    assert set(problem.soc_dims) == {3}
+    covered = np.concatenate([np.arange(width)[where] for where in problem.layout.values()])
+    assert np.array_equal(np.sort(covered), np.arange(width))
+    # eliminated: b at the two ends, the efforts; kept: b inside, beta, the epigraphs
+    n = args[0].n_points
+    assert problem.layout["b"].stop - problem.layout["b"].start == n - 2
+    assert {"beta", "c", "d", "sigma", "pos_l", "pos_r"} <= set(problem.layout)
+
+
+def test_every_solver_name_has_a_back_end():
+    assert set(SOLVERS) == {"auto", *BACKENDS} and AUTO in BACKENDS
