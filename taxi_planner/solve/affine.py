@@ -124,19 +124,3 @@ class Affine:
         """The coefficients as a (rows, width) matrix."""
         return sp.csr_matrix((self.val, (self.row, self.col)), shape=(self.rows, width))
 
-
-def stack(parts, interleave: bool = False) -> Affine:
-    """The rows of several expressions one after the other; interleave (all of the same
-    length k): row i of part p becomes row i * len(parts) + p, so that each i's rows are
-    contiguous (one second-order cone per i)."""
-    parts = list(parts)
-    if interleave:
-        count = len(parts)
-        rows = [p.row * count + j for j, p in enumerate(parts)]
-        const = np.column_stack([p.const for p in parts]).ravel()
-    else:
-        starts = np.cumsum([0] + [p.rows for p in parts])
-        rows = [p.row + start for p, start in zip(parts, starts)]
-        const = np.concatenate([p.const for p in parts])
-    return Affine(np.concatenate(rows), np.concatenate([p.col for p in parts]),
-                  np.concatenate([p.val for p in parts]), const)

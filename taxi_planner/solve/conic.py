@@ -28,7 +28,7 @@ from ..route.operators import (
     interval_second_derivative_matrix,
     midpoints,
 )
-from .affine import Affine, stack
+from .affine import Affine
 from .cvxpy_backend import (
     BETA_MAX,
     BETA_TRUST,
@@ -137,16 +137,31 @@ class _Builder:
         self.socs.append((x + y, 2 * z, x - y))
 
     def problem(self, objective: Affine) -> ConicProblem:
-        nonneg = stack(self.nonneg_rows)
-        cones = [stack(cone, interleave=True) for cone in self.socs]
-        rows = stack([nonneg, *cones])
-        soc_dims = tuple(len(cone) for cone in self.socs for _ in range(cone[0].rows))
-        # s = G x + h in K is A x + s = b with A = -G, b = h
-        a_matrix = sp.csc_matrix((-rows.val, (rows.row, rows.col)),
-                                 shape=(rows.rows, self.width))
+        """The cone rows in order (nonnegative, then each cone's rows contiguous) as
+        A x + s = b: s = G x + h in K is A = -G, b = h. One concatenation of the triplets."""
+        parts, rows, consts, soc_dims = [], [], [], []
+        start = 0
+        for part in self.nonneg_rows:
+            parts.append(part)
+            rows.append(part.row + start)
+            consts.append(part.const)
+            start += part.rows
+        n_nonneg = start
+        for cone in self.socs:  # cone k's rows (t_k, u1_k, u2_k), one cone per row k
+            dim, count = len(cone), cone[0].rows
+            for j, part in enumerate(cone):
+                parts.append(part)
+                rows.append(part.row * dim + (start + j))
+            consts.append(np.column_stack([part.const for part in cone]).ravel())
+            soc_dims += [dim] * count
+            start += dim * count
+        a_matrix = sp.csc_matrix(
+            (-np.concatenate([p.val for p in parts]),
+             (np.concatenate(rows), np.concatenate([p.col for p in parts]))),
+            shape=(start, self.width))
         return ConicProblem(q=objective.matrix(self.width).toarray().ravel(), A=a_matrix,
-                            b=rows.const,
-                            n_nonneg=nonneg.rows, soc_dims=soc_dims, layout=dict(self.layout))
+                            b=np.concatenate(consts), n_nonneg=n_nonneg,
+                            soc_dims=tuple(soc_dims), layout=dict(self.layout))
 
 
 def _pinned(var: Affine, n: int, first: float, last: float | None = None) -> Affine:
