@@ -1,7 +1,8 @@
 """The solver back ends of eq. (33), by the name `planner.solver` gives (params.SOLVERS).
 
 Each takes the arguments of cvxpy_backend.solve and returns its Solution. A new back end is
-one entry in BACKENDS (and its name in params.SOLVERS).
+one entry in BACKENDS (and its name in params.SOLVERS); one that solves conic.ConicProblem
+data is `"name": functools.partial(conic.solve_with, its_conic_solver)` (conic.ConicSolver).
 """
 
 from __future__ import annotations

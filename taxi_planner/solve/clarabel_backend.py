@@ -7,8 +7,6 @@ Clarabel's statuses are reported by the names cvxpy gives them.
 
 from __future__ import annotations
 
-import time
-
 import clarabel
 import numpy as np
 import scipy.sparse as sp
@@ -16,7 +14,7 @@ import scipy.sparse as sp
 from ..model.vehicle import EffortMap
 from ..params import Params
 from ..route.geometry import Grid
-from .conic import ConicProblem, build, failed, valid_effort_map
+from .conic import ConicProblem, solve_with
 from .cvxpy_backend import BETA_TRUST, SOLVER_OPTS, LimitRows, Solution
 
 # cvxpy's names for Clarabel's statuses (cvxpy's CLARABEL.STATUS_MAP)
@@ -62,14 +60,6 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
           elastic: float | None = None, beta_hat: np.ndarray | None = None,
           beta_trust: float = BETA_TRUST, limits: LimitRows | None = None) -> Solution:
     """Eq. (33) as cvxpy_backend.solve (the same arguments, Solution and units), by Clarabel
-    on conic.build's data. setup_time is the build, solve_time Clarabel's own."""
-    t0 = time.perf_counter()
-    if not valid_effort_map(effort):
-        return failed("invalid_data", grid.n_points, 0.0, time.perf_counter() - t0)
-    problem, readout = build(grid, effort, params, epsilon, heat_limit, tangent_at, elastic,
-                             beta_hat, beta_trust, limits)
-    setup = time.perf_counter() - t0
-    status, x, solve_time = solve_conic(problem)
-    if status not in ("optimal", "optimal_inaccurate"):
-        return failed(status, grid.n_points, solve_time, setup)
-    return readout.solution(problem, x, status, solve_time, setup)
+    on conic.build's data (conic.solve_with)."""
+    return solve_with(solve_conic, grid, effort, params, epsilon, heat_limit, tangent_at,
+                      elastic, beta_hat, beta_trust, limits)

@@ -15,6 +15,8 @@ an interior-point method of its own).
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -340,3 +342,25 @@ def build(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     readout = Readout(quantities, tuple(slacks), elastic is not None, free,
                       heat_limit is not None)
     return cones.problem(scaled), readout
+
+
+# a conic solver: (status as cvxpy names it, x, its own solve time in s) for a ConicProblem
+ConicSolver = Callable[[ConicProblem], tuple[str, np.ndarray, float]]
+
+
+def solve_with(conic_solver: ConicSolver, grid: Grid, effort: EffortMap, params: Params,
+               epsilon: float, heat_limit: float | None, tangent_at: np.ndarray | None = None,
+               elastic: float | None = None, beta_hat: np.ndarray | None = None,
+               beta_trust: float = BETA_TRUST, limits: LimitRows | None = None) -> Solution:
+    """Eq. (33) as cvxpy_backend.solve (the same arguments, Solution and units), by a conic
+    solver on build's data. setup_time is the build, solve_time the solver's own."""
+    t0 = time.perf_counter()
+    if not valid_effort_map(effort):
+        return failed("invalid_data", grid.n_points, 0.0, time.perf_counter() - t0)
+    problem, readout = build(grid, effort, params, epsilon, heat_limit, tangent_at, elastic,
+                             beta_hat, beta_trust, limits)
+    setup = time.perf_counter() - t0
+    status, x, solve_time = conic_solver(problem)
+    if status not in ("optimal", "optimal_inaccurate"):
+        return failed(status, grid.n_points, solve_time, setup)
+    return readout.solution(problem, x, status, solve_time, setup)
