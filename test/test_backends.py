@@ -35,6 +35,9 @@ TIGHT = dict(tol_gap_abs=1e-7, tol_gap_rel=1e-7, tol_feas=1e-8)
 # a short route with two right-angle corners (fillets of R = 16 m): 89 grid points
 CORNERS = RouteInput(np.array([0.0, 400.0, 400.0, 700.0]), np.array([0.0, 0.0, 300.0, 300.0]),
                      "corners")
+# a straight 300 m line, planned to end at rest as the ROS node does (planner.end_speed 0)
+LINE = RouteInput(np.linspace(0.0, 300.0, 4), np.zeros(4), "line")
+AT_REST = Params().replace("planner", end_speed=0.0)
 # the reference route's first turn between halves of its first two straights: 298 points
 _REF = ReferenceRoute()
 FIRST_TURN = RouteInput(*ReferenceRoute(
@@ -178,9 +181,11 @@ def test_whole_plans_agree(name):
     paper cornering model with the exact power limit (sequential tangents) on the first turn
     of the reference route to 1e-5 (observed 2e-8), and the default model on the corners to
     the loop's own tolerance (plan.SEQ_TOL): its reversal rows are collected from the
-    iterates, so they and the plan depend on the solver's last digits (observed 4.5e-5)."""
+    iterates, so they and the plan depend on the solver's last digits (observed 4.5e-5); and
+    a straight line that ends at rest, as the ROS node plans (each plan verified)."""
     for route, params, tol in ((FIRST_TURN, PAPER, 1e-5),
-                               (CORNERS, Params(), plan_module.SEQ_TOL)):
+                               (CORNERS, Params(), plan_module.SEQ_TOL),
+                               (LINE, AT_REST, plan_module.SEQ_TOL)):
         ref = plan_route(route, params.replace("planner", solver=REFERENCE)).summary
         mine = plan_route(route, params.replace("planner", solver=name)).summary
         for key in ("travel_time_s", "fuel_kg"):
@@ -197,9 +202,10 @@ def test_conic_problem_has_the_declared_form(reference_calls):
     assert set(problem.soc_dims) == {3}
     covered = np.concatenate([np.arange(width)[where] for where in problem.layout.values()])
     assert np.array_equal(np.sort(covered), np.arange(width))
-    # eliminated: b at the two ends, the efforts; kept: b inside, beta, the epigraphs
+    # eliminated: the efforts, b at the two ends; kept: b inside, beta, the epigraphs
     n = args[0].n_points
-    assert problem.layout["b"].stop - problem.layout["b"].start == n - 2
+    for name in ("b", "c"):  # b and its sqrt epigraph c only inside: the ends are fixed
+        assert problem.layout[name].stop - problem.layout[name].start == n - 2
     assert {"beta", "c", "d", "sigma", "pos_l", "pos_r"} <= set(problem.layout)
 
 

@@ -4,8 +4,9 @@ The same problem as cvxpy_backend.solve (its docstring: the staggered discretisa
 scaling of model notes 6), with the equalities eliminated by substitution, so that the
 cone K is only a nonnegative orthant and second-order cones:
 - the efforts T_l, T_r, F_yf are affine in (b, beta) through the effort map, eqs. (23)-(25);
-- b at the first and last node is fixed by the boundary speeds, theta at the first node by the
-  start temperature.
+- b at the first and last node is fixed by the boundary speeds (and so is the epigraph
+  variable of sqrt b there, tight at the optimum), theta at the first node by the start
+  temperature.
 The variables are b at the interior nodes, the free sideslip beta, the epigraph variables
 (sqrt b, the inverse interval speed, the interval heats, theta, the positive torque parts,
 |diff a| of the smoothing term) and the slacks; `ConicProblem.layout` names their index slices.
@@ -79,6 +80,7 @@ class Readout:
     def solution(self, problem: ConicProblem, x: np.ndarray, status: str, solve_time: float,
                  setup_time: float) -> Solution:
         """The Solution at the solver's x (status optimal or optimal_inaccurate)."""
+        families = problem.unpack(x)
 
         def get(name: str) -> np.ndarray:
             return self.quantities[name].value(x)
@@ -92,8 +94,7 @@ class Readout:
             heat=heat, solve_time=solve_time, setup_time=setup_time,
             slack=np.maximum(get("sigma"), 0.0) if self.elastic else None,
             beta=get("beta") if self.free else None,
-            limit_slack={k: np.maximum(x[problem.layout[f"slack_{k}"]], 0.0)
-                         for k in self.limit_names})
+            limit_slack={k: np.maximum(families[f"slack_{k}"], 0.0) for k in self.limit_names})
 
 
 def failed(status: str, n: int, solve_time: float, setup_time: float) -> Solution:
@@ -193,12 +194,15 @@ def build(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     ones = np.ones(m)
 
     # b / v_ref^2 at the nodes, the ends fixed by the boundary speeds
-    bt = _pinned(cones.variable("b", n - 2), n, pl.start_speed**2 / b_ref,
-                 pl.end_speed**2 / b_ref)
+    ends = pl.start_speed**2 / b_ref, pl.end_speed**2 / b_ref
+    bt = _pinned(cones.variable("b", n - 2), n, *ends)
     free = effort.D_beta is not None
     if free:
         beta = cones.variable("beta", n)  # at the nodes
-    c = cones.variable("c", n)  # c <= sqrt(b) / v_ref
+    # c <= sqrt(b) / v_ref, tight at the optimum (the time needs it): sqrt(b) at the fixed ends
+    # (an end at rest has c = 0 exactly, not to the cone's tolerance, which would show in
+    # its last interval's time)
+    c = _pinned(cones.variable("c", n - 2), n, *np.sqrt(ends))
     d = cones.variable("d", m)  # d >= v_ref / (sqrt b_i + sqrt b_i+1)
     sigma = cones.variable("sigma", m, nonneg=True) if elastic is not None else 0.0
     b = b_ref * bt
@@ -225,7 +229,7 @@ def build(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     for effort_row in (tl, tr, f):
         cones.abs_le(effort_row, 1 + sigma)
     # eq. (30) epigraphs: c^2 <= b, d (c_i + c_i+1) >= 1
-    cones.rotated_soc(bt, Affine.constant(np.ones(n)), c)
+    cones.rotated_soc(bt[1:-1], Affine.constant(np.ones(n - 2)), c[1:-1])
     c_sum = c[:-1] + c[1:]
     cones.rotated_soc(d, c_sum, Affine.constant(ones))
     if free:  # |beta| <= BETA_MAX and |beta - beta_hat| <= beta_trust, as one interval
