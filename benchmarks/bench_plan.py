@@ -1,29 +1,45 @@
-"""End-to-end planning time (route in, plan out) per setup and route size, against toppra.
+"""End-to-end planning time (route in, plan out) per setup, route size and solver back end,
+with toppra in the same run (issue 9).
 
-Routes: the reference route (1x), its first straight-turn-straight (about 0.3x), and the
-reference pattern of five straights and four turns tiled 3 and 10 times; the heat budget
-scales with route length. toppra (seidel)
-solves the time-optimal setup on the same grid. Prints medians; run with `make bench`.
+Paper model (zero sideslip, power line (28), no flyability limits): the four Table II setups
+T, C, HT and HC on the reference route (1x), its first straight-turn-straight (about 0.3x)
+and the reference pattern of five straights and four turns tiled 3 and 10 times; the heat
+budget scales with route length. toppra (seidel) solves the time-optimal setup on the same
+grid. Default model (sideslip cornering, exact power, temperature, steering and jerk limits):
+the reference route and every route in ../shared/data/routes. Every plan through every back
+end in `taxi_planner.solve.backends.BACKENDS` (or those named), medians of --repeats.
+
+Run: `make bench`, or `.venv/bin/python benchmarks/bench_plan.py [--repeats 5]
+[--backends clarabel,ipm] [--json out.json]`.
 """
 
 from __future__ import annotations
 
-import platform
-import statistics
-import sys
-import time
-from functools import partial
-from pathlib import Path
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # threads slow the banded solves here
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import statistics  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from functools import partial  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
 
 from toppra_oracle import toppra_time  # noqa: E402
 
-from taxi_planner.apps.table2 import SETUPS  # noqa: E402
+from taxi_planner.apps.table2 import SETUPS, paper_setup  # noqa: E402
 from taxi_planner.params import Params  # noqa: E402
 from taxi_planner.plan import plan_route  # noqa: E402
 from taxi_planner.route.load import RouteInput, load_route  # noqa: E402
 from taxi_planner.route.reference import ReferenceRoute  # noqa: E402
+from taxi_planner.solve.backends import BACKENDS  # noqa: E402
+
+SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "routes"
 
 
 def route_of_size(factor: float) -> ReferenceRoute:
@@ -45,52 +61,131 @@ def median_time(fn, repeats: int) -> tuple[float, object]:
     return statistics.median(times), out
 
 
-def main() -> None:
+def machine() -> str:
     import clarabel
     import cvxpy
+    import numpy
+    import scipy
+    import toppra
 
-    print(f"machine: {platform.machine()}, {platform.processor() or 'cpu'}, "
-          f"python {platform.python_version()}, cvxpy {cvxpy.__version__}, "
-          f"clarabel {clarabel.__version__}")
-    print(f"{'route':>6} {'length m':>9} {'points':>7} {'setup':>5} {'median ms':>10} "
-          f"{'solve ms':>9} {'us/point':>9} {'toppra ms':>10}")
+    cpu = platform.processor() or "cpu"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    try:
+        import numba
+        jit = f"numba {numba.__version__}"
+    except ImportError:
+        jit = "no numba"
+    return (f"{cpu}, {os.cpu_count()} cores, python {platform.python_version()}, numpy "
+            f"{numpy.__version__}, scipy {scipy.__version__}, cvxpy {cvxpy.__version__}, "
+            f"clarabel {clarabel.__version__}, {jit}, toppra {toppra.__version__}, "
+            f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}")
+
+
+def row(plan, wall: float) -> dict:
+    s = plan.summary
+    return {"points": plan.grid.n_points, "length_m": float(plan.grid.s[-1]),
+            "median_ms": wall * 1e3, "solves": s["iterations"],
+            "prepare_ms": s["prepare_time_s"] * 1e3, "build_ms": s["build_time_s"] * 1e3,
+            "solve_ms": s["solve_time_s"] * 1e3, "us_per_point": wall / plan.grid.n_points * 1e6,
+            "travel_time_s": s["travel_time_s"], "fuel_kg": s["fuel_kg"]}
+
+
+def paper_model(backends: list[str], repeats: int) -> list[dict]:
+    print("\npaper model (zero sideslip, power line), end to end, median of "
+          f"{repeats}; toppra on the same grid")
+    print(f"{'size':>5} {'points':>7} {'setup':>5} {'solver':>9} {'median ms':>10} "
+          f"{'solve ms':>9} {'us/point':>9} {'toppra ms':>10} {'vs toppra':>9}")
+    rows = []
     for factor in (0.3, 1, 3, 10):
         x, y = route_of_size(factor).points()
         route = RouteInput(x, y, f"x{factor}")
-        repeats = 5 if factor <= 1 else (3 if factor <= 3 else 1)
         scale = route_of_size(factor).length / ReferenceRoute().length
         for name, eps, heat, _ in SETUPS:
             heat = None if heat is None else heat * scale  # the HT budget per metre of route
-            params = Params().replace("planner", epsilon=eps, heat_limit=heat,
-                                      cornering_model="paper", power_model="line")
-            wall, plan = median_time(partial(plan_route, route, params), repeats)
-            n = plan.grid.n_points
-            peer = ""
-            if name == "T":
-                t_peer, (t_opt, _) = median_time(partial(toppra_time, plan.grid, params),
-                                                 repeats)
-                gap = (plan.summary["travel_time_s"] / t_opt - 1) * 100
-                peer = f"{t_peer * 1e3:10.1f}  (time {gap:+.2f} % vs toppra)"
-            print(f"{factor:>6} {plan.grid.s[-1]:9.0f} {n:7d} {name:>5} {wall * 1e3:10.1f} "
-                  f"{plan.summary['solve_time_s'] * 1e3:9.1f} {wall / n * 1e6:9.1f} {peer}",
-                  flush=True)
+            base = paper_setup(Params()).replace("planner", epsilon=eps, heat_limit=heat,
+                                                 power_model="line")
+            peer = None
+            for solver in backends:
+                params = base.replace("planner", solver=solver)
+                wall, plan = median_time(partial(plan_route, route, params), repeats)
+                r = {"size": factor, "setup": name, "solver": solver, **row(plan, wall)}
+                if name == "T" and peer is None:
+                    peer, (t_opt, _) = median_time(partial(toppra_time, plan.grid, params),
+                                                   repeats)
+                    r["toppra_time_s"] = t_opt
+                if name == "T":
+                    r["toppra_ms"] = peer * 1e3
+                    r["toppra_ratio"] = wall / peer
+                rows.append(r)
+                extra = (f"{r['toppra_ms']:10.1f} {r['toppra_ratio']:8.2f}x"
+                         if name == "T" else "")
+                print(f"{factor:>5} {r['points']:7d} {name:>5} {solver:>9} "
+                      f"{r['median_ms']:10.1f} {r['solve_ms']:9.1f} {r['us_per_point']:9.1f} "
+                      f"{extra}", flush=True)
+    return rows
 
 
-def bench_default_model() -> None:
-    """The default models (sideslip cornering, exact power) on the reference and real routes."""
-    shared = Path(__file__).resolve().parents[2] / "shared" / "data" / "routes"
-    routes = [("reference", "reference")] + [(p.stem, str(p)) for p in sorted(
-        shared.glob("*.geojson"))]
-    print("\ndefault models (sideslip, exact power), fuel-optimal, median of 3")
-    print(f"{'route':>14} {'points':>7} {'median ms':>10} {'iterations':>10} {'us/point':>9}")
+def default_model(backends: list[str], repeats: int) -> list[dict]:
+    routes = [("reference", "reference")] + [(p.stem, str(p))
+                                             for p in sorted(SHARED.glob("*.geojson"))]
+    print(f"\ndefault model (sideslip, exact power, flyability limits), fuel-optimal, "
+          f"median of {repeats}")
+    print(f"{'route':>14} {'points':>7} {'solver':>9} {'median ms':>10} {'solves':>6} "
+          f"{'prepare ms':>10} {'build ms':>9} {'solve ms':>9}")
+    rows = []
     for name, spec in routes:
         route = load_route(spec)
-        wall, plan = median_time(partial(plan_route, route, Params()), 3)
-        n = plan.grid.n_points
-        print(f"{name:>14} {n:7d} {wall * 1e3:10.1f} {plan.summary['iterations']:10d} "
-              f"{wall / n * 1e6:9.1f}", flush=True)
+        for solver in backends:
+            params = Params().replace("planner", solver=solver)
+            wall, plan = median_time(partial(plan_route, route, params), repeats)
+            r = {"route": name, "solver": solver, **row(plan, wall)}
+            rows.append(r)
+            print(f"{name:>14} {r['points']:7d} {solver:>9} {r['median_ms']:10.1f} "
+                  f"{r['solves']:6d} {r['prepare_ms']:10.1f} {r['build_ms']:9.1f} "
+                  f"{r['solve_ms']:9.1f}", flush=True)
+    return rows
+
+
+def targets(paper: list[dict], default: list[dict], backends: list[str]) -> None:
+    """Issue 9's 'Done when', per back end."""
+    print("\nissue 9 targets")
+    for solver in backends:
+        ref = [r for r in paper if r["solver"] == solver and r["size"] == 1]
+        t = next(r for r in ref if r["setup"] == "T")
+        slowest = max(ref, key=lambda r: r["median_ms"])
+        per_point = {r["size"]: r["us_per_point"] for r in paper
+                     if r["solver"] == solver and r["setup"] == "T"}
+        ours = [r["median_ms"] for r in default if r["solver"] == solver]
+        print(f"{solver:>9}: T at {t['points']} points {t['median_ms']:.0f} ms = "
+              f"{t['toppra_ratio']:.2f}x toppra (target <= 1, goal 1/3); slowest setup "
+              f"{slowest['setup']} {slowest['median_ms']:.0f} ms (target 100); default model "
+              f"worst route median {max(ours):.0f} ms, median over routes "
+              f"{statistics.median(ours):.0f} ms (target 250, goal 100); us/point at 10x / 1x "
+              f"{per_point[10] / per_point[1]:.2f} (target <= 1.3)")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--backends", default=",".join(BACKENDS),
+                        help=f"comma-separated, of {', '.join(BACKENDS)}")
+    parser.add_argument("--json", help="write every row here")
+    args = parser.parse_args()
+    backends = args.backends.split(",")
+    print(f"machine: {machine()}")
+    paper = paper_model(backends, args.repeats)
+    default = default_model(backends, args.repeats)
+    targets(paper, default, backends)
+    if args.json:
+        Path(args.json).write_text(json.dumps({"machine": machine(), "paper_model": paper,
+                                               "default_model": default}, indent=1))
 
 
 if __name__ == "__main__":
     main()
-    bench_default_model()
