@@ -26,6 +26,7 @@ import statistics  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from functools import partial  # noqa: E402
+from importlib.metadata import version  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
@@ -66,7 +67,6 @@ def machine() -> str:
     import cvxpy
     import numpy
     import scipy
-    import toppra
 
     cpu = platform.processor() or "cpu"
     try:
@@ -83,7 +83,7 @@ def machine() -> str:
         jit = "no numba"
     return (f"{cpu}, {os.cpu_count()} cores, python {platform.python_version()}, numpy "
             f"{numpy.__version__}, scipy {scipy.__version__}, cvxpy {cvxpy.__version__}, "
-            f"clarabel {clarabel.__version__}, {jit}, toppra {toppra.__version__}, "
+            f"clarabel {clarabel.__version__}, {jit}, toppra {version('toppra')}, "
             f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}")
 
 
@@ -94,6 +94,20 @@ def row(plan, wall: float) -> dict:
             "prepare_ms": s["prepare_time_s"] * 1e3, "build_ms": s["build_time_s"] * 1e3,
             "solve_ms": s["solve_time_s"] * 1e3, "us_per_point": wall / plan.grid.n_points * 1e6,
             "travel_time_s": s["travel_time_s"], "fuel_kg": s["fuel_kg"]}
+
+
+def cold_start(backends: list[str]) -> dict[str, float]:
+    """The first plan of a process per back end (the 0.3x route, setup C), which pays for
+    importing and loading (or, on a fresh clone, compiling) the numba code: a node pays it
+    once at start-up. Every later number is warm."""
+    x, y = route_of_size(0.3).points()
+    route = RouteInput(x, y, "warm-up")
+    out = {}
+    for solver in backends:
+        params = paper_setup(Params()).replace("planner", power_model="line", solver=solver)
+        out[solver], _ = median_time(partial(plan_route, route, params), 1)
+        print(f"cold start, {solver}: first plan {out[solver] * 1e3:.0f} ms", flush=True)
+    return out
 
 
 def paper_model(backends: list[str], repeats: int) -> list[dict]:
@@ -172,19 +186,23 @@ def targets(paper: list[dict], default: list[dict], backends: list[str]) -> None
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--repeats", type=int, default=5, help="paper model")
+    parser.add_argument("--default-repeats", type=int, default=5, help="default model")
     parser.add_argument("--backends", default=",".join(BACKENDS),
                         help=f"comma-separated, of {', '.join(BACKENDS)}")
     parser.add_argument("--json", help="write every row here")
     args = parser.parse_args()
     backends = args.backends.split(",")
-    print(f"machine: {machine()}")
+    print(f"machine: {machine()}, load average {os.getloadavg()[0]:.1f} at the start")
+    cold = cold_start(backends)
     paper = paper_model(backends, args.repeats)
-    default = default_model(backends, args.repeats)
+    default = default_model(backends, args.default_repeats)
     targets(paper, default, backends)
+    print(f"load average {os.getloadavg()[0]:.1f} at the end")
     if args.json:
-        Path(args.json).write_text(json.dumps({"machine": machine(), "paper_model": paper,
-                                               "default_model": default}, indent=1))
+        Path(args.json).write_text(json.dumps({"machine": machine(), "cold_start_s": cold,
+                                               "paper_model": paper, "default_model": default},
+                                              indent=1))
 
 
 if __name__ == "__main__":
