@@ -140,18 +140,19 @@ class PlannerNode(LifecycleNode):
         self._release()
         return TransitionCallbackReturn.SUCCESS
 
-    def _release(self) -> None:
+    def _close_solver(self) -> None:
         if self._solver is not None:
             self._solver.close()
             self._solver = None
+
+    def _release(self) -> None:
+        self._close_solver()
         for pub in self._pubs.values():
             self.destroy_publisher(pub)
         self._pubs = {}
 
     def destroy_node(self):
-        if self._solver is not None:
-            self._solver.close()
-            self._solver = None
+        self._close_solver()
         return super().destroy_node()
 
     # parameters --------------------------------------------------------------------------
