@@ -31,6 +31,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
+from . import ipm_kernels as kernels
 from .ipm_kernels import EnvelopeCholesky, assemble
 
 
@@ -79,6 +80,7 @@ class _Normal:
 
     def __init__(self, A: sp.csr_matrix, n_nonneg: int, soc_dims: np.ndarray):
         n, m = A.shape[1], A.shape[0]
+        self.n_nonneg = n_nonneg
         row = np.repeat(np.arange(m), np.diff(A.indptr))
         col, val = A.indices, A.data
         # block of each row: the nonnegative rows one each, then one per cone
@@ -144,9 +146,13 @@ class _Normal:
                               np.where(self.tri_a == soc_start[self.tri_cone], 1.0, -1.0), 0.0)
 
     def factor(self, dvals: np.ndarray, delta: float) -> EnvelopeCholesky:
-        val = assemble(self.nval, self.slot, self.didx, self.coef, dvals)
+        """The factor of A^T D A + delta I; its hval: the envelope of A^T D A."""
+        hval = assemble(self.nval, self.slot, self.didx, self.coef, dvals)
+        val = hval.copy()
         val[self.diag] += delta
-        return EnvelopeCholesky(val, self.ptr, self.first, self.band_index, self.bandwidth)
+        chol = EnvelopeCholesky(val, self.ptr, self.first, self.band_index, self.bandwidth)
+        chol.hval = hval
+        return chol
 
     def solve(self, chol: EnvelopeCholesky, r: np.ndarray) -> np.ndarray:
         out = np.empty_like(r)
@@ -222,15 +228,15 @@ class _Cones:
     def winv2(self, v: np.ndarray) -> np.ndarray:
         return self.apply(self.apply(v, True), True)
 
-    def dvals(self, tri_cone, tri_a, tri_b, tri_j) -> np.ndarray:
+    def dvals(self, normal: _Normal) -> np.ndarray:
         """The entries of W^-2: the nonnegative rows' diagonal, then each cone's upper
-        triangle of (2 u u^T - J) / eta^2 with u = J wbar."""
+        triangle of (2 u u^T - J) / eta^2 with u = J wbar (in normal's order)."""
         parts = [1.0 / self.w_nn**2]
         if self.dims.size:
             u = np.where(self.head, self.wbar, -self.wbar)
             nn = self.nn
-            ua, ub = u[tri_a - nn], u[tri_b - nn]
-            parts.append((2.0 * ua * ub - tri_j) / self.eta[tri_cone] ** 2)
+            ua, ub = u[normal.tri_a - nn], u[normal.tri_b - nn]
+            parts.append((2.0 * ua * ub - normal.tri_j) / self.eta[normal.tri_cone] ** 2)
         return np.concatenate(parts)
 
     def prod(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -282,6 +288,11 @@ class _Cones:
                 alpha = min(alpha, float(np.min(root)))
         return alpha
 
+    def interior(self, v: np.ndarray) -> bool:
+        """Whether v is strictly inside K."""
+        v0, det = self._det(v[self.nn:])
+        return bool(np.all(v[:self.nn] > 0) and np.all(v0 > 0) and np.all(det > 0))
+
     def shift(self, v: np.ndarray) -> np.ndarray:
         """v moved into the interior along e, as CVXOPT starts: v + (1 + alpha) e where
         alpha = inf{alpha : v + alpha e in K} >= 0."""
@@ -294,15 +305,226 @@ class _Cones:
         return v + (1.0 + alpha) * self.e if alpha >= -1e-8 else v
 
 
+class _CompiledCones(_Cones):
+    """The same operations by the compiled cone-by-cone kernels (ipm_kernels)."""
+
+    def __init__(self, m: int, n_nonneg: int, soc_dims: np.ndarray, ndval: int):
+        super().__init__(m, n_nonneg, soc_dims)
+        self.ndval = ndval
+        self.w_nn, self.wbar = np.ones(n_nonneg), np.zeros(m - n_nonneg)
+        self.eta, self.lam = np.ones(soc_dims.size), np.zeros(m)
+        self.packed = (np.int64(n_nonneg), self.starts, soc_dims, self.w_nn, self.wbar,
+                       self.eta)
+
+    def _k(self):
+        return self.nn, self.starts, self.dims
+
+    def scaling(self, s: np.ndarray, z: np.ndarray) -> None:
+        kernels.scaling(*self._k(), s, z, self.w_nn, self.wbar, self.eta, self.lam)
+
+    def apply(self, v: np.ndarray, inverse: bool = False) -> np.ndarray:
+        out = np.empty_like(v)
+        kernels.w_apply(*self.packed, v, out, inverse)
+        return out
+
+    def dvals(self, normal: _Normal) -> np.ndarray:
+        out = np.empty(self.ndval)
+        kernels.dvals(*self.packed, out)
+        return out
+
+    def prod(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        out = np.empty_like(u)
+        kernels.jprod(*self._k(), u, v, out)
+        return out
+
+    def div(self, lam: np.ndarray, r: np.ndarray) -> np.ndarray:
+        out = np.empty_like(r)
+        kernels.jdiv(*self._k(), lam, r, out)
+        return out
+
+    def max_step(self, x: np.ndarray, d: np.ndarray) -> float:
+        return kernels.max_step(*self._k(), x, d)
+
+    def interior(self, v: np.ndarray) -> bool:
+        return kernels.interior(*self._k(), v)
+
+
+def _identity(v: np.ndarray) -> np.ndarray:
+    return v
+
+
 def _inf(v: np.ndarray) -> float:
     return float(np.max(np.abs(v))) if v.size else 0.0
 
 
+class _Solver:
+    """One problem's data, its factorisation structure and the embedding's iterate."""
+
+    def __init__(self, q, A: sp.csr_matrix, b, n_nonneg: int, soc: np.ndarray,
+                 st: IpmSettings):
+        self.q, self.A, self.b, self.st = q, A, b, st
+        self.m, self.n = A.shape
+        self.At = A.T.tocsr()
+        self.normal = _Normal(A, n_nonneg, soc)
+        self.compiled = kernels.USE_COMPILED
+        self.cones = (_CompiledCones(self.m, n_nonneg, soc, self.normal.ndval)
+                      if self.compiled else _Cones(self.m, n_nonneg, soc))
+        self.a_mat = (A.indptr.astype(np.int64), A.indices.astype(np.int64), A.data)
+        self.at_mat = (self.At.indptr.astype(np.int64), self.At.indices.astype(np.int64),
+                       self.At.data)
+        self.perm = self.normal.perm.astype(np.int64)
+        self.norm_q, self.norm_b = _inf(q), _inf(b)
+
+    def ksolve(self, chol: EnvelopeCholesky, scaled: bool, r1, r2):
+        """[[0, A^T], [A, -W^2]] [dx; dz] = [r1; r2] by the normal equations (W = I unless
+        scaled), refined on both rows' residuals."""
+        st, normal, A, At = self.st, self.normal, self.A, self.At
+        if self.compiled:
+            return kernels.ksolve(self.a_mat, self.at_mat, self.cones.packed, scaled,
+                                  (chol.val, normal.ptr, normal.first, self.perm), r1, r2,
+                                  st.refine_steps, st.refine_rel_tol)
+        winv2 = self.cones.winv2 if scaled else _identity
+        w2 = self.cones.w2 if scaled else _identity
+        dx, dz, e1, e2 = np.zeros(self.n), np.zeros(self.m), r1, r2
+        scale, last = max(_inf(r1), _inf(r2), 1e-300), np.inf
+        for step in range(st.refine_steps + 1):
+            cx = normal.solve(chol, e1 + At @ winv2(e2))
+            dx += cx
+            dz += winv2(A @ cx - e2)
+            if step == st.refine_steps:
+                break
+            e1, e2 = r1 - At @ dz, r2 - A @ dx + w2(dz)
+            err = max(_inf(e1), _inf(e2))
+            if err <= st.refine_rel_tol * scale or err > last:
+                break
+            last = err
+        return dx, dz
+
+    def start(self):
+        """Least-squares x and least-norm z (W = I), moved into the cone; tau = kappa = 1."""
+        normal, cones = self.normal, self.cones
+        dv = np.concatenate([np.ones(normal.n_nonneg),
+                             (normal.tri_a == normal.tri_b).astype(float)])
+        chol = normal.factor(dv, self.st.static_regularization)
+        x, z0 = self.ksolve(chol, False, np.zeros(self.n), self.b)
+        _, z = self.ksolve(chol, False, -self.q, np.zeros(self.m))
+        return x, cones.shift(-z0), cones.shift(z), 1.0, 1.0
+
+    def check(self, x, s, z, tau, rx, rz, reduced: bool) -> str | None:
+        """Clarabel's termination tests on the iterate; a status or None."""
+        st, q, b = self.st, self.q, self.b
+        tol = (st.reduced_tol_gap_abs, st.reduced_tol_gap_rel, st.reduced_tol_feas,
+               st.reduced_tol_infeas_abs, st.reduced_tol_infeas_rel) if reduced else (
+            st.tol_gap_abs, st.tol_gap_rel, st.tol_feas, st.tol_infeas_abs, st.tol_infeas_rel)
+        gap_abs_tol, gap_rel_tol, feas_tol, inf_abs, inf_rel = tol
+        xs, ss, zs = x / tau, s / tau, z / tau
+        pcost, dcost = q @ xs, -(b @ zs)
+        gap_abs = abs(pcost - dcost)
+        gap_rel = gap_abs / max(1.0, min(abs(pcost), abs(dcost)))
+        res_p = _inf(rz) / tau / max(1.0, self.norm_b + _inf(xs) + _inf(ss))
+        res_d = _inf(rx) / tau / max(1.0, self.norm_q + _inf(xs) + _inf(zs))
+        if (gap_abs < gap_abs_tol or gap_rel < gap_rel_tol) and res_p < feas_tol \
+                and res_d < feas_tol:
+            return "optimal"
+        # certificates: A^T z = 0, b^T z < 0 (primal infeasible); A x + s = 0, q^T x < 0
+        bz, qx = b @ z, q @ x
+        if bz < 0 and -bz > inf_abs * max(1.0, _inf(z)) and _inf(self.At @ z) < -inf_rel * bz:
+            return "infeasible"
+        if qx < 0 and -qx > inf_abs * max(1.0, _inf(x)) and \
+                _inf(self.A @ x + s) < -inf_rel * qx:
+            return "unbounded"
+        return None
+
+    def direction(self, chol, it, x1, z1, denom, d_x, d_z, d_tau, d_s, d_kappa):
+        """The Newton step for the right-hand sides (d_x, d_z, d_tau, d_s, d_kappa), with
+        the tau column's solve (x1, z1) eliminated as in ECOS."""
+        cones, q, b = self.cones, self.q, self.b
+        _, _, _, tau, kappa = it
+        ws = cones.apply(cones.div(cones.lam, d_s))  # W (lambda \ d_s)
+        x2, z2 = self.ksolve(chol, True, d_x, d_z - ws)
+        dtau = (d_tau - d_kappa / tau - q @ x2 - b @ z2) / denom
+        dz = z2 + dtau * z1
+        dkappa = (d_kappa - kappa * dtau) / tau
+        return x2 + dtau * x1, ws - cones.w2(dz), dz, dtau, dkappa
+
+    def step_to_boundary(self, it, ds, dz, dtau, dkappa) -> float:
+        _, s, z, tau, kappa = it
+        alpha = min(self.cones.max_step(s, ds), self.cones.max_step(z, dz))
+        if dtau < 0:
+            alpha = min(alpha, -tau / dtau)
+        if dkappa < 0:
+            alpha = min(alpha, -kappa / dkappa)
+        return alpha
+
+    def run(self, verbose: bool):
+        """Iterate to a status; returns (status, iterations, x, s, z, tau)."""
+        st, q, b, A, At, cones = self.st, self.q, self.b, self.A, self.At, self.cones
+        x, s, z, tau, kappa = self.start()
+        status, k = "max_iterations", 0
+        for k in range(st.max_iter + 1):
+            rx = At @ z + q * tau
+            rz = A @ x + s - b * tau
+            rtau = q @ x + b @ z + kappa
+            mu = (s @ z + tau * kappa) / (cones.degree + 1)
+            found = self.check(x, s, z, tau, rx, rz, reduced=False)
+            if verbose:
+                print(f"{k:3d} pcost {q @ x / tau:+.8e} dcost {-(b @ z) / tau:+.8e} "
+                      f"res {_inf(rz) / tau:.1e} {_inf(rx) / tau:.1e} mu {mu:.1e} "
+                      f"tau {tau:.1e} kappa {kappa:.1e}")
+            if found is not None:
+                return found, k, x, s, z, tau
+            if k == st.max_iter:
+                break
+            cones.scaling(s, z)
+            lam = cones.lam
+            try:
+                chol = self.normal.factor(cones.dvals(self.normal),
+                                          st.static_regularization)
+            except (np.linalg.LinAlgError, sla.LinAlgError):
+                status = "numerical_error"
+                break
+            it = (x, s, z, tau, kappa)
+            x1, z1 = self.ksolve(chol, True, -q, b)
+            denom = q @ x1 + b @ z1 - kappa / tau
+            # predictor (affine scaling)
+            lamlam = cones.prod(lam, lam)
+            aff = self.direction(chol, it, x1, z1, denom, -rx, -rz, -rtau, -lamlam,
+                                 -tau * kappa)
+            alpha_aff = min(1.0, self.step_to_boundary(it, *aff[1:]))
+            sigma = (1.0 - alpha_aff) ** 3
+            # corrector: centring plus Mehrotra's second-order term
+            _, ds_a, dz_a, dtau_a, dkappa_a = aff
+            cross = cones.prod(cones.apply(ds_a, inverse=True), cones.apply(dz_a))
+            d_s = -lamlam - cross + sigma * mu * cones.e
+            d_kappa = -tau * kappa - dtau_a * dkappa_a + sigma * mu
+            dx, ds, dz, dtau, dkappa = self.direction(
+                chol, it, x1, z1, denom, -(1 - sigma) * rx, -(1 - sigma) * rz,
+                -(1 - sigma) * rtau, d_s, d_kappa)
+            alpha = min(1.0, st.max_step_fraction
+                        * self.step_to_boundary(it, ds, dz, dtau, dkappa))
+            if not np.isfinite(alpha) or alpha < 1e-10:
+                status = "numerical_error"
+                break
+            for _ in range(50):  # back off where round-off put the step on the boundary
+                s_new, z_new = s + alpha * ds, z + alpha * dz
+                if cones.interior(s_new) and cones.interior(z_new):
+                    break
+                alpha *= 0.8
+            x, s, z = x + alpha * dx, s_new, z_new
+            tau, kappa = tau + alpha * dtau, kappa + alpha * dkappa
+        found = self.check(x, s, z, tau, At @ z + q * tau, A @ x + s - b * tau, reduced=True)
+        if found is not None:
+            status = found + "_inaccurate"
+        return status, k, x, s, z, tau
+
+
 def solve_conic(q: np.ndarray, A: sp.spmatrix, b: np.ndarray, n_nonneg: int,
-                soc_dims, settings: IpmSettings | None = None, **overrides) -> IpmResult:
+                soc_dims, settings: IpmSettings | None = None, verbose: bool = False,
+                **overrides) -> IpmResult:
     """Solve min q^T x s.t. A x + s = b, s in R+^n_nonneg x SOC(soc_dims...).
 
-    settings (or keyword overrides of IpmSettings' fields): tolerances as Clarabel's.
+    A: scipy.sparse (m x n), rows in the cones' order; settings (or keyword overrides of
+    IpmSettings' fields): tolerances as Clarabel's. verbose prints each iteration.
     """
     t_start = time.perf_counter()
     st = replace(settings or IpmSettings(), **overrides)
@@ -315,130 +537,12 @@ def solve_conic(q: np.ndarray, A: sp.spmatrix, b: np.ndarray, n_nonneg: int,
     if q.shape != (n,) or b.shape != (m,) or n_nonneg + int(soc.sum()) != m or np.any(soc < 1):
         raise ValueError(f"solve_conic: A is {m} x {n}, q has {q.shape}, b {b.shape}, cones "
                          f"{n_nonneg} + {soc.tolist()} rows")
-    At = A.T.tocsr()
-    normal = _Normal(A, n_nonneg, soc)
-    cones = _Cones(m, n_nonneg, soc)
+    solver = _Solver(q, A, b, n_nonneg, soc, st)
     setup_time = time.perf_counter() - t_start
-    delta = st.static_regularization
-
-    def ksolve(chol, r1, r2, w2, winv2):
-        """[[0, A^T], [A, -W^2]] [dx; dz] = [r1; r2] by the normal equations, refined."""
-        dx = normal.solve(chol, r1 + At @ winv2(r2))
-        dz = winv2(A @ dx - r2)
-        scale = max(_inf(r1), _inf(r2), 1e-300)
-        for _ in range(st.refine_steps):
-            e1 = r1 - At @ dz
-            e2 = r2 - (A @ dx - w2(dz))
-            if max(_inf(e1), _inf(e2)) <= st.refine_rel_tol * scale:
-                break
-            cx = normal.solve(chol, e1 + At @ winv2(e2))
-            dx += cx
-            dz += winv2(A @ cx - e2)
-        return dx, dz
-
-    def identity(v):
-        return v
-
-    # the start: least-squares x and least-norm z (W = I), moved into the cone
-    chol = normal.factor(np.concatenate([np.ones(n_nonneg), cones_identity_dvals(normal, soc)]),
-                         delta)
-    x, z0 = ksolve(chol, np.zeros(n), b, identity, identity)
-    s = cones.shift(-z0)
-    _, z = ksolve(chol, -q, np.zeros(m), identity, identity)
-    z = cones.shift(z)
-    tau = kappa = 1.0
-    norm_q, norm_b = _inf(q), _inf(b)
-    status, it = "max_iterations", 0
-
-    def check(x, s, z, tau, kappa, rx, rz, reduced):
-        """Clarabel's termination tests on the current iterate; a status or None."""
-        tol = (st.reduced_tol_gap_abs, st.reduced_tol_gap_rel, st.reduced_tol_feas,
-               st.reduced_tol_infeas_abs, st.reduced_tol_infeas_rel) if reduced else (
-            st.tol_gap_abs, st.tol_gap_rel, st.tol_feas, st.tol_infeas_abs, st.tol_infeas_rel)
-        gap_abs_tol, gap_rel_tol, feas_tol, inf_abs, inf_rel = tol
-        xs, ss, zs = x / tau, s / tau, z / tau
-        pcost, dcost = q @ xs, -(b @ zs)
-        gap_abs = abs(pcost - dcost)
-        gap_rel = gap_abs / max(1.0, min(abs(pcost), abs(dcost)))
-        res_p = _inf(rz) / tau / max(1.0, norm_b + _inf(xs) + _inf(ss))
-        res_d = _inf(rx) / tau / max(1.0, norm_q + _inf(xs) + _inf(zs))
-        if (gap_abs < gap_abs_tol or gap_rel < gap_rel_tol) and res_p < feas_tol \
-                and res_d < feas_tol:
-            return "optimal"
-        bz, qx = b @ z, q @ x
-        if bz < 0 and -bz > inf_abs * max(1.0, _inf(z)) and \
-                _inf(At @ z) < -inf_rel * bz:
-            return "infeasible"
-        if qx < 0 and -qx > inf_abs * max(1.0, _inf(x)) and \
-                _inf(A @ x + s) < -inf_rel * qx:
-            return "unbounded"
-        return None
-
-    for it in range(st.max_iter + 1):
-        rx = At @ z + q * tau
-        rz = A @ x + s - b * tau
-        rtau = q @ x + b @ z + kappa
-        mu = (s @ z + tau * kappa) / (cones.degree + 1)
-        found = check(x, s, z, tau, kappa, rx, rz, reduced=False)
-        if found is not None:
-            status = found
-            break
-        if it == st.max_iter:
-            break
-        cones.scaling(s, z)
-        lam = cones.lam
-        try:
-            dv = cones.dvals(normal.tri_cone, normal.tri_a, normal.tri_b, normal.tri_j)
-            chol = normal.factor(dv, delta)
-        except (np.linalg.LinAlgError, sla.LinAlgError, FloatingPointError):
-            status = "numerical_error"
-            break
-        w2, winv2 = cones.w2, cones.winv2
-        x1, z1 = ksolve(chol, -q, b, w2, winv2)
-        denom = q @ x1 + b @ z1 - kappa / tau
-
-        def direction(d_x, d_z, d_tau, d_s, d_kappa):
-            ws = cones.apply(cones.div(lam, d_s))  # W (lambda \ d_s)
-            x2, z2 = ksolve(chol, d_x, d_z - ws, w2, winv2)  # noqa: B023
-            dtau = (d_tau - d_kappa / tau - q @ x2 - b @ z2) / denom  # noqa: B023
-            dx, dz = x2 + dtau * x1, z2 + dtau * z1  # noqa: B023
-            ds = ws - w2(dz)  # noqa: B023
-            dkappa = (d_kappa - kappa * dtau) / tau
-            return dx, ds, dz, dtau, dkappa
-
-        def step_to_boundary(ds, dz, dtau, dkappa):
-            alpha = min(cones.max_step(s, ds), cones.max_step(z, dz))  # noqa: B023
-            if dtau < 0:
-                alpha = min(alpha, -tau / dtau)
-            if dkappa < 0:
-                alpha = min(alpha, -kappa / dkappa)
-            return alpha
-
-        # predictor (affine scaling)
-        lamlam = cones.prod(lam, lam)
-        aff = direction(-rx, -rz, -rtau, -lamlam, -tau * kappa)
-        alpha_aff = min(1.0, step_to_boundary(*aff[1:]))
-        sigma = (1.0 - alpha_aff) ** 3
-        # corrector: centring plus Mehrotra's second-order term
-        _, ds_a, dz_a, dtau_a, dkappa_a = aff
-        cross = cones.prod(cones.apply(ds_a, inverse=True), cones.apply(dz_a))
-        d_s = -lamlam - cross + sigma * mu * cones.e
-        d_kappa = -tau * kappa - dtau_a * dkappa_a + sigma * mu
-        dx, ds, dz, dtau, dkappa = direction(-(1 - sigma) * rx, -(1 - sigma) * rz,
-                                             -(1 - sigma) * rtau, d_s, d_kappa)
-        alpha = min(1.0, st.max_step_fraction * step_to_boundary(ds, dz, dtau, dkappa))
-        if not np.isfinite(alpha) or alpha < 1e-10:
-            status = "numerical_error"
-            break
-        x, s, z = x + alpha * dx, s + alpha * ds, z + alpha * dz
-        tau, kappa = tau + alpha * dtau, kappa + alpha * dkappa
-    if status in ("max_iterations", "numerical_error"):
-        rx = At @ z + q * tau
-        rz = A @ x + s - b * tau
-        found = check(x, s, z, tau, kappa, rx, rz, reduced=True)
-        if found is not None:
-            status = found + "_inaccurate"
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        status, iterations, x, s, z, tau = solver.run(verbose)
     solve_time = time.perf_counter() - t_start - setup_time
+    objective = np.nan
     if status.startswith("optimal"):
         x, s, z = x / tau, s / tau, z / tau
         objective = float(q @ x)
@@ -449,11 +553,4 @@ def solve_conic(q: np.ndarray, A: sp.spmatrix, b: np.ndarray, n_nonneg: int,
         scale = max(-(q @ x), 1e-300)
         x, s = x / scale, s / scale
         objective = -np.inf
-    else:
-        objective = np.nan
-    return IpmResult(status, x, s, z, objective, it, solve_time, setup_time)
-
-
-def cones_identity_dvals(normal: _Normal, soc: np.ndarray) -> np.ndarray:
-    """The cones' upper-triangle entries of the identity (W = I)."""
-    return (normal.tri_a == normal.tri_b).astype(float)
+    return IpmResult(status, x, s, z, objective, iterations, solve_time, setup_time)
