@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed
 $(STAMP): setup.py package.xml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e ".[ros,test,batch]"
+	$(BIN)/python -m pip install -q -e ".[ros,test,batch,fast]"
 	touch $(STAMP)
 
 demo: $(STAMP)

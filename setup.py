@@ -30,6 +30,7 @@ setup(
         "test": ["pytest", "pytest-xdist", "hypothesis", "toppra", "casadi", "mutmut", "ruff",
                  "import-linter"],
         "batch": ["ray", "pyarrow"],
+        "fast": ["numba"],  # compiled kernels of the interior-point back end (solve/ipm.py)
     },
     zip_safe=True,
     maintainer="taxi_planner developers",
