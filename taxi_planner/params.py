@@ -22,7 +22,7 @@ CORNERING_MODELS = ("sideslip", "paper")
 POWER_MODELS = ("exact", "line")
 SMOOTHING = ("auto", "fillet", "spline")
 THERMAL_LIMITS = ("temperature", "none")
-SOLVERS = ("auto", "clarabel", "cvxpy")  # solve.backends.BACKENDS; auto: solve.backends.AUTO
+SOLVERS = ("auto", "clarabel", "cvxpy", "ipm")  # solve.backends.BACKENDS; auto: solve.backends.AUTO
 
 
 def _p(default, unit, lo, hi, doc, source, *, lo_open=False, nullable=False, choices=None):

@@ -11,12 +11,13 @@ from collections.abc import Callable
 from ..model.vehicle import EffortMap
 from ..params import Params
 from ..route.geometry import Grid
-from . import clarabel_backend, cvxpy_backend
+from . import clarabel_backend, cvxpy_backend, ipm_backend
 from .cvxpy_backend import Solution
 
 BACKENDS: dict[str, Callable[..., Solution]] = {
     "clarabel": clarabel_backend.solve,  # direct scipy.sparse build, Clarabel
     "cvxpy": cvxpy_backend.solve,  # the readable reference model
+    "ipm": ipm_backend.solve,  # direct build, the banded interior-point method (ipm.py)
 }
 AUTO = "clarabel"  # the fastest back end that supports every model
 

@@ -52,8 +52,8 @@ class IpmSettings:
     max_iter: int = 200
     max_step_fraction: float = 0.99
     static_regularization: float = 1e-9  # delta on the normal matrix's diagonal
-    refine_steps: int = 4
-    refine_rel_tol: float = 1e-13
+    refine_steps: int = 1
+    refine_rel_tol: float = 1e-10  # of the KKT right-hand side's largest entry
 
 
 @dataclass(frozen=True)
@@ -73,6 +73,14 @@ class IpmResult:
     setup_time: float
 
 
+def _pattern_key(A: sp.csr_matrix, n_nonneg: int, soc_dims: np.ndarray) -> tuple:
+    return (A.shape, n_nonneg, soc_dims.tobytes(), hash(A.indptr.tobytes()),
+            hash(A.indices.tobytes()))
+
+
+_ANALYSED: dict = {}
+
+
 class _Normal:
     """The pattern of A^T D A for a block-diagonal D (1 x 1 per nonnegative row, k x k per
     cone) in a bandwidth-reducing order, and the map from (D entry, A nonzero pair) to the
@@ -83,6 +91,7 @@ class _Normal:
         self.n_nonneg = n_nonneg
         row = np.repeat(np.arange(m), np.diff(A.indptr))
         col, val = A.indices, A.data
+        self.indptr, self.indices = A.indptr.copy(), A.indices.copy()
         # block of each row: the nonnegative rows one each, then one per cone
         cone_of = np.repeat(np.arange(soc_dims.size), soc_dims)
         block = np.concatenate([np.arange(n_nonneg), n_nonneg + cone_of])
@@ -127,7 +136,8 @@ class _Normal:
         self.slot = (key // self.ndval).astype(np.int64)
         self.didx = (key % self.ndval).astype(np.int64)
         self.inverse = inverse.ravel()
-        self.coef = np.bincount(self.inverse, weights=val[e1] * val[e2], minlength=key.size)
+        self.pairs = (e1, e2, key.size)
+        self.set_values(val)
         self.perm, self.pos = perm, pos
         self.first, self.ptr = first.astype(np.int64), ptr.astype(np.int64)
         self.nval = int(ptr[-1])
@@ -137,13 +147,39 @@ class _Normal:
         self.band_index = (entry_row - entry_col, entry_col)
         self.bandwidth = int((length - 1).max()) if n else 0
         # the D entries of the cones' upper triangles: rows a, b and their cone
-        ca = [np.repeat(np.arange(kk), np.arange(kk, 0, -1)) for kk in soc_dims]
-        cb = [np.concatenate([np.arange(a, kk) for a in range(kk)]) for kk in soc_dims]
         self.tri_cone = np.repeat(np.arange(soc_dims.size), tri)
-        self.tri_a = (np.concatenate(ca) if ca else np.zeros(0, int)) + soc_start[self.tri_cone]
-        self.tri_b = (np.concatenate(cb) if cb else np.zeros(0, int)) + soc_start[self.tri_cone]
+        local = np.arange(self.tri_cone.size) - np.repeat(np.cumsum(tri) - tri, tri)
+        ka = np.zeros(local.size, dtype=np.int64)
+        kb = np.zeros(local.size, dtype=np.int64)
+        dim_of = soc_dims[self.tri_cone]
+        for dim in np.unique(soc_dims):  # numpy's upper triangle is row by row, as D's
+            at = dim_of == dim
+            ta, tb = np.triu_indices(dim)
+            ka[at], kb[at] = ta[local[at]], tb[local[at]]
+        self.tri_a = ka + soc_start[self.tri_cone]
+        self.tri_b = kb + soc_start[self.tri_cone]
         self.tri_j = np.where(self.tri_a == self.tri_b,
                               np.where(self.tri_a == soc_start[self.tri_cone], 1.0, -1.0), 0.0)
+
+    def set_values(self, val: np.ndarray) -> None:
+        """A's values (in the analysed pattern's order): the coefficients of the pairs."""
+        e1, e2, size = self.pairs
+        self.coef = np.bincount(self.inverse, weights=val[e1] * val[e2], minlength=size)
+
+    @classmethod
+    def of(cls, A: sp.csr_matrix, n_nonneg: int, soc_dims: np.ndarray) -> _Normal:
+        """The analysis of A's pattern, reused while the pattern repeats (the planner's
+        sequential loop poses the same pattern with new values)."""
+        key = _pattern_key(A, n_nonneg, soc_dims)
+        cached = _ANALYSED.get(key)
+        if cached is None or not (np.array_equal(cached.indptr, A.indptr)
+                                  and np.array_equal(cached.indices, A.indices)):
+            cached = cls(A, n_nonneg, soc_dims)
+            _ANALYSED.clear()  # one pattern kept: the loop's
+            _ANALYSED[key] = cached
+        else:
+            cached.set_values(A.data)
+        return cached
 
     def factor(self, dvals: np.ndarray, delta: float) -> EnvelopeCholesky:
         """The factor of A^T D A + delta I; its hval: the envelope of A^T D A."""
@@ -365,7 +401,7 @@ class _Solver:
         self.q, self.A, self.b, self.st = q, A, b, st
         self.m, self.n = A.shape
         self.At = A.T.tocsr()
-        self.normal = _Normal(A, n_nonneg, soc)
+        self.normal = _Normal.of(A, n_nonneg, soc)
         self.compiled = kernels.USE_COMPILED
         self.cones = (_CompiledCones(self.m, n_nonneg, soc, self.normal.ndval)
                       if self.compiled else _Cones(self.m, n_nonneg, soc))
@@ -374,6 +410,15 @@ class _Solver:
                        self.At.data)
         self.perm = self.normal.perm.astype(np.int64)
         self.norm_q, self.norm_b = _inf(q), _inf(b)
+
+    def times(self, x: np.ndarray, transpose: bool = False) -> np.ndarray:
+        """A x (or A^T x)."""
+        if not self.compiled:
+            return self.At @ x if transpose else self.A @ x
+        mat = self.at_mat if transpose else self.a_mat
+        out = np.empty(mat[0].size - 1)
+        kernels.csr_matvec(*mat, x, out)
+        return out
 
     def ksolve(self, chol: EnvelopeCholesky, scaled: bool, r1, r2):
         """[[0, A^T], [A, -W^2]] [dx; dz] = [r1; r2] by the normal equations (W = I unless
@@ -428,10 +473,11 @@ class _Solver:
             return "optimal"
         # certificates: A^T z = 0, b^T z < 0 (primal infeasible); A x + s = 0, q^T x < 0
         bz, qx = b @ z, q @ x
-        if bz < 0 and -bz > inf_abs * max(1.0, _inf(z)) and _inf(self.At @ z) < -inf_rel * bz:
+        if bz < 0 and -bz > inf_abs * max(1.0, _inf(z)) and \
+                _inf(self.times(z, True)) < -inf_rel * bz:
             return "infeasible"
         if qx < 0 and -qx > inf_abs * max(1.0, _inf(x)) and \
-                _inf(self.A @ x + s) < -inf_rel * qx:
+                _inf(self.times(x) + s) < -inf_rel * qx:
             return "unbounded"
         return None
 
@@ -458,12 +504,12 @@ class _Solver:
 
     def run(self, verbose: bool):
         """Iterate to a status; returns (status, iterations, x, s, z, tau)."""
-        st, q, b, A, At, cones = self.st, self.q, self.b, self.A, self.At, self.cones
+        st, q, b, cones = self.st, self.q, self.b, self.cones
         x, s, z, tau, kappa = self.start()
         status, k = "max_iterations", 0
         for k in range(st.max_iter + 1):
-            rx = At @ z + q * tau
-            rz = A @ x + s - b * tau
+            rx = self.times(z, True) + q * tau
+            rz = self.times(x) + s - b * tau
             rtau = q @ x + b @ z + kappa
             mu = (s @ z + tau * kappa) / (cones.degree + 1)
             found = self.check(x, s, z, tau, rx, rz, reduced=False)
@@ -512,7 +558,8 @@ class _Solver:
                 alpha *= 0.8
             x, s, z = x + alpha * dx, s_new, z_new
             tau, kappa = tau + alpha * dtau, kappa + alpha * dkappa
-        found = self.check(x, s, z, tau, At @ z + q * tau, A @ x + s - b * tau, reduced=True)
+        found = self.check(x, s, z, tau, self.times(z, True) + q * tau,
+                           self.times(x) + s - b * tau, reduced=True)
         if found is not None:
             status = found + "_inaccurate"
         return status, k, x, s, z, tau

@@ -246,7 +246,7 @@ def _ksolve(a_mat, at_mat, cones, scaled, fac, r1, r2, refine_steps, rel_tol):
     n, m = r1.size, r2.size
     tm, tm2, am = np.empty(m), np.empty(m), np.empty(m)
     dx, dz, e1, e2 = np.zeros(n), np.zeros(m), r1.copy(), r2.copy()
-    cx = np.empty(n)
+    cx, adx = np.empty(n), np.zeros(m)
     scale = max(max(_inf_norm(r1), _inf_norm(r2)), 1e-300)
     last = np.inf
     for step in range(refine_steps + 1):
@@ -259,6 +259,7 @@ def _ksolve(a_mat, at_mat, cones, scaled, fac, r1, r2, refine_steps, rel_tol):
         cx[perm] = y
         dx += cx
         _csr_matvec(a_ptr, a_idx, a_val, cx, am)
+        adx += am  # A dx, kept up to date
         am -= e2
         _scaled(cones, scaled, am, tm, tm2, True)
         dz += tm
@@ -267,10 +268,9 @@ def _ksolve(a_mat, at_mat, cones, scaled, fac, r1, r2, refine_steps, rel_tol):
         _csr_matvec(t_ptr, t_idx, t_val, dz, e1)
         for i in range(n):
             e1[i] = r1[i] - e1[i]
-        _csr_matvec(a_ptr, a_idx, a_val, dx, am)
         _scaled(cones, scaled, dz, tm, tm2, False)
         for i in range(m):
-            e2[i] = r2[i] - am[i] + tm[i]
+            e2[i] = r2[i] - adx[i] + tm[i]
         err = max(_inf_norm(e1), _inf_norm(e2))
         if err <= rel_tol * scale or err > last:
             break
@@ -297,6 +297,7 @@ if HAVE_NUMBA:
     interior = _jit(_interior)
     w_apply = _w_apply
     _csr_matvec = _jit(_csr_matvec)
+    csr_matvec = _csr_matvec
     _scaled = _jit(_scaled)
     _inf_norm = _jit(_inf_norm)
     ksolve = _jit(_ksolve)
