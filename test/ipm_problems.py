@@ -56,10 +56,12 @@ def _interior(rng, n_nonneg: int, soc_dims) -> np.ndarray:
     return np.concatenate(parts)
 
 
-def random_banded(n: int, n_rows: int, soc_dims, seed: int, width: int = 3) -> Conic:
+def random_banded(n: int, n_rows: int, soc_dims, seed: int, width: int = 3,
+                  dense: int = 0) -> Conic:
     """A random problem whose rows couple variables within `width` of each other, feasible
     and bounded by construction: a box on every variable, b = A x0 + s0 and q = -A^T z0 with
-    s0, z0 in the cone's interior."""
+    s0, z0 in the cone's interior. dense: that many rows over every variable (as a budget
+    over the whole route) among the nonnegative ones."""
     rng = np.random.default_rng(seed)
     soc_dims = list(soc_dims)
     centres = np.concatenate([rng.integers(0, n, n_rows)]
@@ -71,8 +73,9 @@ def random_banded(n: int, n_rows: int, soc_dims, seed: int, width: int = 3) -> C
         cols += js.tolist()
     body = sp.csr_matrix((rng.normal(size=len(rows)), (rows, cols)),
                          shape=(centres.size, n))
-    A = sp.vstack([sp.eye(n), -sp.eye(n), body]).tocsc()
-    n_nonneg = 2 * n + n_rows
+    budgets = sp.csr_matrix(rng.uniform(0.5, 1.5, (dense, n)))
+    A = sp.vstack([sp.eye(n), -sp.eye(n), budgets, body]).tocsc()
+    n_nonneg = 2 * n + dense + n_rows
     x0 = rng.normal(size=n)
     s0, z0 = _interior(rng, n_nonneg, soc_dims), _interior(rng, n_nonneg, soc_dims)
     # a third of the nonnegative rows active at (x0, s0): a degenerate-free vertex is rare

@@ -58,13 +58,17 @@ def assert_optimal_like_clarabel(p, result, rel=1e-6):
     return ref
 
 
-@pytest.mark.parametrize("n,rows,socs,seed", [
-    (30, 20, [], 0), (80, 60, [], 1), (200, 150, [], 2),
-    (40, 20, [3] * 10, 3), (120, 60, [3, 4, 5] * 10, 4), (300, 100, [3] * 80 + [6] * 5, 5),
+@pytest.mark.parametrize("n,rows,socs,seed,dense", [
+    (30, 20, [], 0, 0), (80, 60, [], 1, 0), (200, 150, [], 2, 0),
+    (40, 20, [3] * 10, 3, 0), (120, 60, [3, 4, 5] * 10, 4, 0),
+    (300, 100, [3] * 80 + [6] * 5, 5, 0),
+    (300, 100, [3] * 80, 6, 2),  # two budget rows over every variable: the low-rank term
 ])
-def test_random_banded_problems_match_clarabel(path, n, rows, socs, seed):
-    p = random_banded(n, rows, socs, seed)
+def test_random_banded_problems_match_clarabel(path, n, rows, socs, seed, dense):
+    p = random_banded(n, rows, socs, seed, dense=dense)
     assert_optimal_like_clarabel(p, solve_conic(*p.args, **PLANNER_TOL))
+    normal = ipm._Normal.of(ipm.sp.csr_matrix(p.A), p.n_nonneg, np.array(p.soc_dims))
+    assert normal.dense.size == dense and normal.bandwidth < 60
 
 
 @pytest.mark.parametrize("seed", [0, 1])

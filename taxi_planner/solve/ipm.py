@@ -79,6 +79,7 @@ def _pattern_key(A: sp.csr_matrix, n_nonneg: int, soc_dims: np.ndarray) -> tuple
 
 
 _ANALYSED: dict = {}
+DENSE_ROW = 64  # nonzeros: a nonnegative row with more (and 8x the median) is dense
 
 
 class _Normal:
@@ -90,7 +91,7 @@ class _Normal:
         n, m = A.shape[1], A.shape[0]
         self.n_nonneg = n_nonneg
         row = np.repeat(np.arange(m), np.diff(A.indptr))
-        col, val = A.indices, A.data
+        col = A.indices
         self.indptr, self.indices = A.indptr.copy(), A.indices.copy()
         # block of each row: the nonnegative rows one each, then one per cone
         cone_of = np.repeat(np.arange(soc_dims.size), soc_dims)
@@ -99,7 +100,12 @@ class _Normal:
         nblk = n_nonneg + soc_dims.size
         cnt = np.bincount(blk, minlength=nblk)
         bstart = np.concatenate([[0], np.cumsum(cnt)[:-1]])
-        reps = cnt[blk]
+        # dense nonnegative rows (a budget over the whole route, eq. 29) would fill the
+        # normal matrix: they are left out of it and added back as a low-rank term
+        row_nnz = np.diff(A.indptr)
+        dense = (np.arange(m) < n_nonneg) & (row_nnz > max(DENSE_ROW, 8 * np.median(row_nnz)))
+        self.dense = np.flatnonzero(dense)
+        reps = np.where(dense[row], 0, cnt[blk])
         e1 = np.repeat(np.arange(row.size), reps)
         within = np.arange(e1.size) - np.repeat(np.cumsum(reps) - reps, reps)
         e2 = bstart[blk[e1]] + within
@@ -137,8 +143,8 @@ class _Normal:
         self.didx = (key % self.ndval).astype(np.int64)
         self.inverse = inverse.ravel()
         self.pairs = (e1, e2, key.size)
-        self.set_values(val)
         self.perm, self.pos = perm, pos
+        self.set_values(A)
         self.first, self.ptr = first.astype(np.int64), ptr.astype(np.int64)
         self.nval = int(ptr[-1])
         self.diag = ptr[1:] - 1
@@ -161,10 +167,12 @@ class _Normal:
         self.tri_j = np.where(self.tri_a == self.tri_b,
                               np.where(self.tri_a == soc_start[self.tri_cone], 1.0, -1.0), 0.0)
 
-    def set_values(self, val: np.ndarray) -> None:
-        """A's values (in the analysed pattern's order): the coefficients of the pairs."""
+    def set_values(self, A: sp.csr_matrix) -> None:
+        """A's values (of the analysed pattern): the coefficients of the pairs, and the
+        dense rows in the envelope's order of the columns."""
         e1, e2, size = self.pairs
-        self.coef = np.bincount(self.inverse, weights=val[e1] * val[e2], minlength=size)
+        self.coef = np.bincount(self.inverse, weights=A.data[e1] * A.data[e2], minlength=size)
+        self.dense_rows = np.ascontiguousarray(A[self.dense].toarray()[:, self.perm].T)
 
     @classmethod
     def of(cls, A: sp.csr_matrix, n_nonneg: int, soc_dims: np.ndarray) -> _Normal:
@@ -178,7 +186,7 @@ class _Normal:
             _ANALYSED.clear()  # one pattern kept: the loop's
             _ANALYSED[key] = cached
         else:
-            cached.set_values(A.data)
+            cached.set_values(A)
         return cached
 
     def factor(self, dvals: np.ndarray, delta: float) -> EnvelopeCholesky:
@@ -188,11 +196,21 @@ class _Normal:
         val[self.diag] += delta
         chol = EnvelopeCholesky(val, self.ptr, self.first, self.band_index, self.bandwidth)
         chol.hval = hval
+        # the dense rows' term U U^T (U = A_d^T D_d^1/2, envelope order) by Woodbury:
+        # (H + U U^T)^-1 = H^-1 - V S^-1 V^T, V = H^-1 U, S = I + U^T V
+        u = self.dense_rows * np.sqrt(dvals[self.dense])
+        v = np.column_stack([chol.solve(col) for col in u.T]) if u.shape[1] else u.copy()
+        s_inv = np.linalg.inv(np.eye(u.shape[1]) + u.T @ v)
+        chol.woodbury = (u, np.ascontiguousarray(v), s_inv)
         return chol
 
     def solve(self, chol: EnvelopeCholesky, r: np.ndarray) -> np.ndarray:
         out = np.empty_like(r)
-        out[self.perm] = chol.solve(r[self.perm])
+        y = chol.solve(r[self.perm])
+        u, v, s_inv = chol.woodbury
+        if u.shape[1]:
+            y -= v @ (s_inv @ (u.T @ y))
+        out[self.perm] = y
         return out
 
 
@@ -426,7 +444,8 @@ class _Solver:
         st, normal, A, At = self.st, self.normal, self.A, self.At
         if self.compiled:
             return kernels.ksolve(self.a_mat, self.at_mat, self.cones.packed, scaled,
-                                  (chol.val, normal.ptr, normal.first, self.perm), r1, r2,
+                                  (chol.val, normal.ptr, normal.first, self.perm,
+                                   *chol.woodbury), r1, r2,
                                   st.refine_steps, st.refine_rel_tol)
         winv2 = self.cones.winv2 if scaled else _identity
         w2 = self.cones.w2 if scaled else _identity

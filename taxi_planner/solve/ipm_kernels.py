@@ -235,14 +235,33 @@ def _scaled(cones, scaled, v, out, tmp, inverse):
         out[:] = v
 
 
+def _woodbury(u, v, s_inv, y):
+    """y -= V S^-1 U^T y: the dense rows' low-rank term (ipm._Normal.factor)."""
+    k = u.shape[1]
+    if k == 0:
+        return
+    t = np.zeros(k)
+    for j in range(k):
+        for i in range(y.size):
+            t[j] += u[i, j] * y[i]
+    w = np.zeros(k)
+    for a in range(k):
+        for j in range(k):
+            w[a] += s_inv[a, j] * t[j]
+    for i in range(y.size):
+        for a in range(k):
+            y[i] -= v[i, a] * w[a]
+
+
 def _ksolve(a_mat, at_mat, cones, scaled, fac, r1, r2, refine_steps, rel_tol):
     """[[0, A^T], [A, -W^2]] [dx; dz] = [r1; r2] by the normal equations
     H dx = r1 + A^T W^-2 r2, dz = W^-2 (A dx - r2), H = A^T W^-2 A, with fac the envelope
-    factor of the assembled and regularised H; refined on the residuals of both rows until
-    they are rel_tol of the right-hand side or stop decreasing."""
+    factor of the assembled and regularised H (plus its dense rows' low-rank term); refined
+    on the residuals of both rows until they are rel_tol of the right-hand side or stop
+    decreasing."""
     a_ptr, a_idx, a_val = a_mat
     t_ptr, t_idx, t_val = at_mat
-    val, ptr, first, perm = fac
+    val, ptr, first, perm, wu, wv, ws = fac
     n, m = r1.size, r2.size
     tm, tm2, am = np.empty(m), np.empty(m), np.empty(m)
     dx, dz, e1, e2 = np.zeros(n), np.zeros(m), r1.copy(), r2.copy()
@@ -256,6 +275,7 @@ def _ksolve(a_mat, at_mat, cones, scaled, fac, r1, r2, refine_steps, rel_tol):
         cx += e1
         y = cx[perm]  # the envelope's order
         _sky_solve(val, ptr, first, y)
+        _woodbury(wu, wv, ws, y)
         cx[perm] = y
         dx += cx
         _csr_matvec(a_ptr, a_idx, a_val, cx, am)
@@ -296,6 +316,7 @@ if HAVE_NUMBA:
     max_step = _jit(_max_step)
     interior = _jit(_interior)
     w_apply = _w_apply
+    _woodbury = _jit(_woodbury)
     _csr_matvec = _jit(_csr_matvec)
     csr_matvec = _csr_matvec
     _scaled = _jit(_scaled)
