@@ -52,7 +52,7 @@ class IpmSettings:
     max_iter: int = 200
     max_step_fraction: float = 0.99
     static_regularization: float = 1e-9  # delta on the normal matrix's diagonal
-    refine_steps: int = 1
+    refine_steps: int = 4  # at most; it stops when the residual is refine_rel_tol
     refine_rel_tol: float = 1e-10  # of the KKT right-hand side's largest entry
 
 
