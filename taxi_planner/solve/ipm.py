@@ -51,7 +51,7 @@ class IpmSettings:
     reduced_tol_infeas_rel: float = 5e-5
     max_iter: int = 200
     max_step_fraction: float = 0.99
-    static_regularization: float = 1e-9  # delta on the normal matrix's diagonal
+    static_regularization: float = 1e-11  # delta on the normal matrix diagonal
     refine_steps: int = 4  # at most; it stops when the residual is refine_rel_tol
     refine_rel_tol: float = 1e-10  # of the KKT right-hand side's largest entry
 
