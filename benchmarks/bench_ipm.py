@@ -1,7 +1,7 @@
 """The interior-point back end (solve/ipm.py) against Clarabel, per iteration and per point.
 
 Problems: the paper's time-optimal model (test/ipm_problems.planning_problem) on the
-reference route's grid at N about 1,400 and, with a tenth of the spacing, about 14,000; then
+reference route's grid at N about 1,400 and on its pattern tiled 10 times, about 14,000; then
 whole plans (plan_route) of the reference route with the paper's Table II setup C and the
 default model, by back end. Medians of 5 warm runs (of 3 for the whole default-model plan).
 The JIT cold start (numba compiling every kernel into an empty cache) and the start with the
@@ -78,8 +78,8 @@ def conic_rows() -> None:
     print(f"{'N':>6} {'vars':>6} {'rows':>6} | {'solver':>8} {'iters':>5} {'solve ms':>9} "
           f"{'ms/iter':>8} {'us/point':>9} {'objective':>14}")
     per_point = {}
-    for scale in (1.0, 0.1):
-        grid = reference_grid(scale)
+    for tiles in (1, 10):
+        grid = reference_grid(tiles=tiles)
         p = planning_problem(grid)
         n = grid.n_points
         head = f"{n:6d} {p.A.shape[1]:6d} {p.A.shape[0]:6d} |"

@@ -175,8 +175,9 @@ class Planner:
                           "sequential tangents, or the paper's line eq. (28)", "model notes 7",
                           choices=POWER_MODELS)
     solver: str = _p("auto", "", None, None, "convex solver back end: clarabel (direct "
-                     "scipy.sparse build, Clarabel), cvxpy (the readable reference model), or "
-                     "auto (the fastest: clarabel)", "issue 9", choices=SOLVERS)
+                     "scipy.sparse build, Clarabel), cvxpy (the readable reference model), ipm "
+                     "(direct build, the banded interior-point method), or auto (the fastest: "
+                     "clarabel)", "issue 9", choices=SOLVERS)
 
 
 SECTIONS: dict[str, type] = {"aircraft": Aircraft, "motor": Motor, "apu": Apu,

@@ -111,11 +111,16 @@ def unbounded(p: Conic) -> Conic:
                  p.n_nonneg - 2 * n, p.soc_dims)
 
 
-def reference_grid(ds_scale: float = 1.0):
-    """The planner's grid of the reference route, ds_straight and ds_curve times ds_scale."""
+def reference_grid(ds_scale: float = 1.0, tiles: int = 1):
+    """The planner's grid of the reference route, ds_straight and ds_curve times ds_scale;
+    tiles > 1: its pattern of straights and turns that many times (as bench_plan.py)."""
     pl = Planner()
     pl = Planner(ds_straight=pl.ds_straight * ds_scale, ds_curve=pl.ds_curve * ds_scale)
-    return build_grid(SmoothPath(*ReferenceRoute().points()), pl)
+    ref = ReferenceRoute()
+    if tiles > 1:
+        ref = ReferenceRoute(straights=ref.straights + ref.straights[1:] * (tiles - 1),
+                             radii=ref.radii * tiles, angles_deg=ref.angles_deg * tiles)
+    return build_grid(SmoothPath(*ref.points()), pl)
 
 
 class _Rows:
