@@ -53,7 +53,7 @@ class IpmSettings:
     max_step_fraction: float = 0.99
     static_regularization: float = 1e-11  # delta on the normal matrix diagonal
     refine_steps: int = 4  # at most; it stops when the residual is refine_rel_tol
-    refine_rel_tol: float = 1e-10  # of the KKT right-hand side's largest entry
+    refine_rel_tol: float = 1e-10  # of the KKT right-hand side largest entry
 
 
 @dataclass(frozen=True)
@@ -190,12 +190,10 @@ class _Normal:
         return cached
 
     def factor(self, dvals: np.ndarray, delta: float) -> EnvelopeCholesky:
-        """The factor of A^T D A + delta I; its hval: the envelope of A^T D A."""
-        hval = assemble(self.nval, self.slot, self.didx, self.coef, dvals)
-        val = hval.copy()
+        """The factor of A^T D A + delta I (D = W^-2 by its entries dvals)."""
+        val = assemble(self.nval, self.slot, self.didx, self.coef, dvals)
         val[self.diag] += delta
         chol = EnvelopeCholesky(val, self.ptr, self.first, self.band_index, self.bandwidth)
-        chol.hval = hval
         # the dense rows' term U U^T (U = A_d^T D_d^1/2, envelope order) by Woodbury:
         # (H + U U^T)^-1 = H^-1 - V S^-1 V^T, V = H^-1 U, S = I + U^T V
         u = self.dense_rows * np.sqrt(dvals[self.dense])
