@@ -1,7 +1,9 @@
 """Optional compilation of scalar inner loops with numba (the `fast` extra, issue 9).
 
-`compiled(fn)` is numba's `njit(cache=True)(fn)` where numba is installed, else `fn` itself:
-the same Python runs either way (numba keeps it as `.py_func`, which the tests compare).
+`compiled(fn)` is numba's `njit(cache=True, error_model="numpy")(fn)` where numba is
+installed, else `fn` itself: the same Python runs either way (numba keeps it as `.py_func`,
+which the tests compare). With numpy's error model a division by zero gives inf or nan, as
+numpy arrays do, instead of raising.
 """
 
 from __future__ import annotations
@@ -16,4 +18,4 @@ except ImportError:  # plain Python: the same results, slower
 
 def compiled(fn):
     """fn compiled to machine code (cached on disk) if numba is installed, else fn."""
-    return njit(cache=True)(fn) if HAVE_NUMBA else fn
+    return njit(cache=True, error_model="numpy")(fn) if HAVE_NUMBA else fn
