@@ -42,8 +42,8 @@ STALL_AFTER = 8  # a converged iterate that still needs limit slack from here on
 ELASTIC_WEIGHT = 100.0  # per unit of bound violation, in the scaled objective (about 1)
 SLACK_TOL = 1e-6  # a sideslip plan is accepted only with slack below this
 LIMIT_TOL = 1e-3  # relative: temperature (of its rise), steering and jerk limits, exactly
-# solved: optimal, or Clarabel's AlmostSolved at the back end's reduced tolerances (a 1e-5 gap;
-# cvxpy_backend.SOLVER_OPTS); either way the answer is verified independently (verify)
+# solved: optimal, or Clarabel's AlmostSolved at its reduced tolerances (a 5e-5 gap, within
+# SEQ_TOL; cvxpy_backend.SOLVER_OPTS); either way the answer is verified independently (verify)
 SOLVED = ("optimal", "optimal_inaccurate")
 
 

@@ -35,15 +35,14 @@ VERBOSE = False
 # Clarabel's 1e-8 defaults sit at the edge of double precision for this problem: the
 # residuals reach 1e-11, then the duality gap stalls between 1e-8 and 1e-6 on round-off.
 # A 1e-6 relative gap is the target. Where the gap stalls just above it (1.6e-6 on the
-# reference route's later solves), Clarabel reports AlmostSolved ("optimal_inaccurate") if
-# the reduced tolerances hold: set here to a 1e-5 gap and 1e-6 feasibility (Clarabel's own
-# are 5e-5 and 1e-4), ten times inside the sequential loop's SEQ_TOL, and every answer is
-# verified independently anyway (plan.verify).
+# reference route's later solves), Clarabel reports AlmostSolved ("optimal_inaccurate") at
+# its reduced tolerances (a 5e-5 gap, 1e-4 feasibility), inside the sequential loop's SEQ_TOL;
+# every answer is verified independently anyway (plan.verify: bounds to 1e-5 relative).
+# Tighter reduced tolerances turn such stalls into failed solves (MEL_r16 then has no plan).
 SMOOTHING = 1e-5  # weight of the total variation of a (s^2/m) in the scaled objective
 BETA_MAX = 0.8  # rad, physical bound on a free sideslip
 BETA_TRUST = 0.2  # rad, trust region of a free sideslip around its linearisation point
-SOLVER_OPTS = dict(tol_gap_abs=1e-6, tol_gap_rel=1e-6, tol_feas=1e-7, reduced_tol_gap_abs=1e-5,
-                   reduced_tol_gap_rel=1e-5, reduced_tol_feas=1e-6)
+SOLVER_OPTS = dict(tol_gap_abs=1e-6, tol_gap_rel=1e-6, tol_feas=1e-7)
 REVERSAL_ROW_SHARE = REVERSAL_SHARE * (1 - 1e-3)  # of the bound, a little inside the count's
 LIMIT_WEIGHT = 100.0  # exact L1 penalty per unit of slack on the issue-7 limits (scaled)
 
