@@ -12,18 +12,25 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import InfeasibleError, VerificationError
+from .errors import InfeasibleError, InputError, VerificationError
 from .model import vehicle as model
 from .model.flyability import reversal_rows, reversals, step_rates
-from .model.sideslip import initial_speeds, interval_sideslip, sideslip_from_speeds
+from .model.sideslip import (
+    START_ACCELERATION,
+    initial_speeds,
+    interval_sideslip,
+    sideslip_from_speeds,
+)
 from .params import Params
 from .route.geometry import Grid
 from .route.load import RouteInput
 from .route.operators import midpoints
 from .route.prepare import prepare_route
+from .route.schedule import StartState
 from .solve.backends import solve
 from .solve.cvxpy_backend import BETA_TRUST, LimitRows
 from .solve.diagnose import (
+    diagnose_deadline,
     diagnose_infeasible,
     diagnose_limits,
     diagnose_slack,
@@ -57,6 +64,8 @@ class Plan:
     i+1 (the last entry repeats the last interval's). A held torque is what a controller gets
     as a setpoint (resample). steering_rate and the jerk are the steps between neighbouring
     intervals over the time between their midpoints, at the interior nodes (0 at the ends).
+    With hold-short stops (grid.dwell) t is the arrival time at each node: the aircraft
+    stands at node k from t[k] for grid.dwell[k] (v = 0 there), then drives the interval.
     """
 
     grid: Grid
@@ -82,6 +91,7 @@ class Plan:
     sideslip: np.ndarray  # rad, beta per grid node
     slip: model.Sideslip  # beta, beta', beta'' per interval that the efforts were solved for
     summary: dict = field(default_factory=dict)
+    start: StartState | None = None  # where the plan starts, if not from s = 0 at start_speed
 
     def held(self, key: str) -> np.ndarray:
         """An interval quantity (a, torque_left, ...) with one entry per interval."""
@@ -94,18 +104,33 @@ class Plan:
             keys.append("sideslip")
         return {k: getattr(self, k).tolist() for k in keys}
 
+    def departures(self) -> np.ndarray:
+        """s: the time the aircraft leaves each node, t plus the dwell there."""
+        return self.t if self.grid.dwell is None else self.t + self.grid.dwell
+
     def to_dict(self) -> dict:
         """The plan JSON of the CLI contract."""
+        g = self.grid
+        deadlines = [{"s_m": float(g.s[k]), "arrive_by_s": float(g.deadline[k])}
+                     for k in g.deadline_nodes]
         return {"status": "optimal", "cornering_model": self.cornering_model,
-                "objective": {"epsilon": self.epsilon, "heat_limit": self.heat_limit},
+                "objective": {"epsilon": self.epsilon, "heat_limit": self.heat_limit,
+                              "deadlines": deadlines},
                 "summary": self.summary, "parameters": self.params.to_dict(),
                 "grid": self.grid.to_dict(), "solution": self.solution_dict()}
 
 
-def plan_on_grid(grid: Grid, params: Params, started: float | None = None) -> Plan:
-    """Solve, verify and post-process on a prepared grid."""
+def plan_on_grid(grid: Grid, params: Params, started: float | None = None,
+                 start_acceleration: float | None = None) -> Plan:
+    """Solve, verify and post-process on a prepared grid; start_acceleration (m/s^2): the
+    start state's, held within the jerk limit on the first interval (LimitRows)."""
     started = time.perf_counter() if started is None else started
-    sol, slip, effort, info = solve_sequential(grid, params)
+    sol, slip, effort, info = solve_sequential(grid, params, start_acceleration)
+    late = sol.status in SOLVED and grid.deadline is not None and float(
+        sol.limit_slack["deadline"].max(initial=0.0)) > SLACK_TOL
+    if grid.deadline is not None and (late or sol.status in ("infeasible",
+                                                             "infeasible_inaccurate")):
+        raise InfeasibleError(_deadline_diagnosis(grid, params, start_acceleration))
     if sol.status in ("infeasible", "infeasible_inaccurate"):
         raise InfeasibleError(diagnose_infeasible(grid, effort, params, sol.status))
     solved = sol.status in SOLVED
@@ -120,7 +145,7 @@ def plan_on_grid(grid: Grid, params: Params, started: float | None = None) -> Pl
     if not solved:
         raise VerificationError(f"solver stopped with status {sol.status}; no plan published")
     plan = _post_process(grid, params, slip, sol)
-    verify(plan, sol)
+    verify(plan, sol, start_acceleration)
     plan.summary.update(info)
     plan.summary["solver_status"] = sol.status  # of the last solve: optimal or optimal_inaccurate
     plan.summary["solve_time_s"] = sol.solve_time  # the convex solver's own, all solves
@@ -129,7 +154,23 @@ def plan_on_grid(grid: Grid, params: Params, started: float | None = None) -> Pl
     return plan
 
 
-def solve_sequential(grid: Grid, params: Params):
+def _deadline_diagnosis(grid: Grid, params: Params, start_acceleration: float | None) -> str:
+    """Why the deadlines cannot be met: the earliest arrivals, from the time-optimal plan of
+    the same grid without deadlines (which raises its own diagnosis if it cannot plan)."""
+    fastest = plan_on_grid(dataclasses.replace(grid, deadline=None),
+                           params.replace("planner", epsilon=1.0), None, start_acceleration)
+    return diagnose_deadline(grid, fastest.t)
+
+
+def stop_speeds(grid: Grid, b: np.ndarray) -> np.ndarray:
+    """b (m^2/s^2) brought down to 0 at the hold-short stops, at START_ACCELERATION into
+    and out of each: a first guess that respects them."""
+    for k in grid.stops:
+        b = np.minimum(b, 2 * START_ACCELERATION * np.abs(grid.s - grid.s[k]))
+    return b
+
+
+def solve_sequential(grid: Grid, params: Params, start_acceleration: float | None = None):
     """Solve with the configured power, cornering and flyability models.
 
     Returns (solution, sideslip, effort map, info). One solve for the paper's model with the
@@ -165,7 +206,8 @@ def solve_sequential(grid: Grid, params: Params):
     kappa, kappa_rate = model.interval_curvature(grid.s, grid.curvature)
     sequential = sideslip or exact or _has_limits(params)
     # the first linearisation point; the paper's one-shot model linearises nothing
-    b_lin = initial_speeds(grid, params) if sequential else grid.speed_limit**2
+    b_lin = stop_speeds(grid, initial_speeds(grid, params) if sequential
+                        else grid.speed_limit**2)
     if sideslip:  # the first design, at the nodes (trust region) and on the intervals
         nodes, lin = sideslip_from_speeds(grid, b_lin, params)
         beta_lin = nodes.beta
@@ -189,7 +231,8 @@ def solve_sequential(grid: Grid, params: Params):
             force_hat = effort.efforts(a_hat, b_mid, lin)[:, 2]
         limits = limit_rows(grid, params, b_lin if b_hat is None else b_hat, force_hat, lin,
                             thermal=thermal_on)
-        limits = dataclasses.replace(limits, reversal=tuple(
+        limits = dataclasses.replace(limits, start_acceleration=start_acceleration,
+                                     reversal=tuple(
             (np.array([k for k, _ in sorted(r)], dtype=int), np.array([d for _, d in sorted(r)]))
             for r in reversal))
         new = solve(grid, effort, params, pl.epsilon, pl.heat_limit,
@@ -230,6 +273,7 @@ def solve_sequential(grid: Grid, params: Params):
                 and (sol.slack is None or sol.slack.max() <= SLACK_TOL)):
             break  # converged onto a limit it cannot meet: diagnosed in plan_on_grid
         b_hat = np.maximum(sol.b, 1e-6)
+        b_hat[grid.stops] = 0.0
         force_hat = sol.nose_force
         # next linearisation point: under-relaxed, which damps two-cycles and keeps the
         # fixed points (where solution and point agree)
@@ -273,6 +317,14 @@ def limit_rows(grid: Grid, params: Params, b_hat: np.ndarray, force_hat: np.ndar
     and interval sideslip slip (the previous iterate); the temperature rows only if thermal."""
     ac, pl = params.aircraft, params.planner
     tangent = model.interval_time_tangent(grid.s, b_hat) + (b_hat,)
+    if grid.stops.size:  # b = 0 at a stop: dt there is not smooth there, and b is fixed
+        _, g_lo, g_hi, _ = tangent
+        root = np.sqrt(np.maximum(b_hat, 1e-8))
+        root[grid.stops] = 0.0
+        g_lo, g_hi = g_lo.copy(), g_hi.copy()
+        g_lo[grid.stops[grid.stops < g_lo.size]] = 0.0
+        g_hi[grid.stops[grid.stops > 0] - 1] = 0.0
+        tangent = (model.interval_times(grid.s, root), g_lo, g_hi, b_hat)
     thermal_rows = (model.cooling_factors(tangent[0], params.motor)
                     if thermal and pl.thermal_limit == "temperature" else None)
     steering = None
@@ -346,8 +398,9 @@ def _node_rates(x: np.ndarray, dt: np.ndarray) -> np.ndarray:
 def _post_process(grid: Grid, params: Params, slip: model.Sideslip, sol) -> Plan:
     ac, mo, apu, pl = params.aircraft, params.motor, params.apu, params.planner
     v = np.sqrt(np.maximum(sol.b, 0.0))
+    v[grid.stops] = 0.0  # b = 0 there to the solver's tolerance
     dt = model.interval_times(grid.s, v)
-    t = np.concatenate([[0.0], np.cumsum(dt)])
+    t = np.concatenate([[0.0], np.cumsum(dt)]) + grid.waited()
     kappa = model.interval_curvature(grid.s, grid.curvature)[0]
     f_l, f_r = model.main_gear_forces(kappa, slip, ac)
     delta = model.steering_angle(sol.nose_force, kappa, slip, ac)
@@ -381,7 +434,13 @@ def _post_process(grid: Grid, params: Params, slip: model.Sideslip, sol) -> Plan
                       "differential_torque": reversals(sol.torque_r - sol.torque_l,
                                                        mo.torque_max)},
         "n_points": int(grid.n_points),
+        "deadline_slack_s": [float(grid.deadline[k] - t[k]) for k in grid.deadline_nodes],
     }
+    if grid.dwell is not None:
+        summary["dwell_total_s"] = float(grid.dwell.sum())
+    if grid.deadline is not None and pl.epsilon < 1:
+        # the APU idles while the aircraft waits at the last deadline for its slot
+        summary["idle_fuel_waiting_kg"] = apu.idle_fuel_flow * summary["deadline_slack_s"][-1]
     return Plan(
         grid=grid, params=params, epsilon=pl.epsilon, heat_limit=pl.heat_limit,
         cornering_model=pl.cornering_model, t=t, v=v, a=_held(sol.a),
@@ -397,11 +456,23 @@ def _close(a: float, b: float, rel: float = REL_TOL) -> bool:
     return abs(a - b) <= rel * max(abs(a), abs(b), 1e-12)
 
 
-def verify(plan: Plan, sol) -> None:
+def verify(plan: Plan, sol, start_acceleration: float | None = None) -> None:
     """Independent checks of a solver answer; raises VerificationError on any failure."""
     g, p = plan.grid, plan.params
     ac, mo, s = p.aircraft, p.motor, plan.summary
     problems = []
+    due = g.deadline_nodes
+    if due.size and np.any(plan.t[due] > g.deadline[due] * (1 + REL_TOL)):
+        k = due[np.argmax(plan.t[due] - g.deadline[due])]
+        problems.append(f"arrival {plan.t[k]:.3f} s at s = {g.s[k]:,.1f} m after its "
+                        f"deadline {g.deadline[k]:.3f} s")
+    if np.any(plan.v[g.stops] != 0):
+        problems.append("speed not zero at a hold-short stop")
+    jerk = p.planner.jerk_max
+    if start_acceleration is not None and jerk is not None and abs(
+            plan.a[0] - start_acceleration) > jerk * (plan.t[1] - plan.t[0]) / 2 * (1 + LIMIT_TOL):
+        problems.append(f"first acceleration {plan.a[0]:.4g} m/s^2 beyond the jerk limit of "
+                        f"the start state's {start_acceleration:.4g} m/s^2")
     if not _close(s["travel_time_s"], sol.travel_time):
         problems.append(f"time {s['travel_time_s']:.4f} s vs solver {sol.travel_time:.4f} s")
     if plan.epsilon < 1 and not _close(s["fuel_drive_kg"], sol.drive_fuel, 1e-3):
@@ -441,7 +512,7 @@ def verify(plan: Plan, sol) -> None:
         problems.append("nose-gear force bound violated")
     if np.any(plan.v > g.speed_limit * (1 + BOUND_TOL)):
         problems.append("speed limit (34) violated")
-    dt = np.diff(plan.t)
+    dt = np.diff(plan.t) - g.dwell[:-1] if g.dwell is not None else np.diff(plan.t)
     problems += limit_problems(
         {"temperature": np.maximum(plan.temperature_left, plan.temperature_right),
          "steering_angle": plan.steering_angle,
@@ -458,22 +529,30 @@ def resample(plan: Plan, period: float) -> dict[str, np.ndarray]:
     formula), so s(t) and v(t) are exact; the torques and the nose-gear force are held over
     their interval, as planned (zero-order hold); the steering angle follows
     blended_steering through the intervals' midpoints, flat before the first and after the
-    last; the sideslip and the path are interpolated in s.
+    last; the sideslip and the path are interpolated in s. At a hold-short stop the aircraft
+    stands for the dwell (zero speed, acceleration and efforts), the steering held.
     """
     if not period > 0:
         raise ValueError("period must be positive")
     t_out = np.arange(0.0, plan.t[-1], period)
     t_out = np.append(t_out, plan.t[-1]) if plan.t[-1] - t_out[-1] > 1e-9 else t_out
     k = np.clip(np.searchsorted(plan.t, t_out, side="right") - 1, 0, plan.t.size - 2)
-    tau = t_out - plan.t[k]
+    depart = plan.departures()
+    tau = t_out - depart[k]
     acc = plan.a[k]
+    standing = None
+    if plan.grid.dwell is not None:
+        standing = tau < 0  # within the dwell at node k
+        tau, acc = np.maximum(tau, 0.0), np.where(standing, 0.0, acc)
     v = plan.v[k] + acc * tau
     s = np.minimum(plan.grid.s[k] + plan.v[k] * tau + 0.5 * acc * tau**2, plan.grid.s[-1])
     out = {"t": t_out, "s": s, "v": v, "a": acc}
     for key in ("torque_left", "torque_right", "nose_gear_force"):
-        out[key] = getattr(plan, key)[k]
+        out[key] = getattr(plan, key)[k] if standing is None else np.where(
+            standing, 0.0, getattr(plan, key)[k])
     delta = plan.held("steering_angle")
-    knots = np.concatenate([[0.0], midpoints(plan.t), [plan.t[-1]]])
+    # the intervals' midpoints in time, each from its node's departure to the next arrival
+    knots = np.concatenate([[0.0], 0.5 * (depart[:-1] + plan.t[1:]), [plan.t[-1]]])
     out["steering_angle"], out["steering_rate"] = blended_steering(
         knots, np.concatenate([delta[:1], delta, delta[-1:]]), t_out)
     out["sideslip"] = np.interp(s, plan.grid.s, plan.sideslip)
@@ -537,12 +616,29 @@ def blended_steering(knots: np.ndarray, angle: np.ndarray, t: np.ndarray):
     return value, rate
 
 
-def plan_route(route: RouteInput, params: Params) -> Plan:
-    """Route vertices in, verified plan out (wall time counted from here)."""
+def plan_route(route: RouteInput, params: Params, start: StartState | None = None,
+               arrive_by: float | None = None) -> Plan:
+    """Route vertices in, verified plan out (wall time counted from here).
+
+    start: plan the rest of the route from this state (s in m of the route, as in a plan
+    from its beginning; its speed replaces planner.start_speed). arrive_by: a deadline at the
+    end, in s after the start (the route's own per-vertex deadlines and stops apply too).
+    """
     started = time.perf_counter()
-    prepared = prepare_route(route, params.planner)
+    if arrive_by is not None and not (np.isfinite(arrive_by) and arrive_by > 0):
+        raise InputError(f"{route.where}: arrive_by = {arrive_by} s must be positive (s after "
+                         "the start; a deadline <= 0 is in the past)")
+    if start is not None and start.speed is not None and np.isfinite(start.speed):
+        params = params.replace("planner", start_speed=max(float(start.speed), 0.0))
+    prepared = prepare_route(route, params.planner, start, arrive_by)
     prepare_time = time.perf_counter() - started
-    plan = plan_on_grid(prepared.grid, params, started=started)
+    plan = plan_on_grid(prepared.grid, params, started=started,
+                        start_acceleration=None if start is None else start.acceleration)
+    plan.start = start
+    if start is not None:
+        plan.summary["start"] = {"s_m": float(prepared.grid.s[0]),
+                                 "speed_mps": params.planner.start_speed,
+                                 "acceleration_mps2": start.acceleration}
     plan.summary["prepare_time_s"] = prepare_time  # route smoothing and the grid
     plan.summary["pushback_left_out_m"] = prepared.pushback_left_out_m
     if prepared.smoothed is not None:

@@ -15,6 +15,7 @@ from ..errors import InputError
 from ..params import CORNERING_MODELS, check_value, load_params
 from ..plan import Plan, plan_route
 from ..route.load import load_route
+from ..route.schedule import StartState
 from .support import OneLineArgumentParser, report, write_json
 from .table2 import format_table2, table2
 from .track import compare
@@ -32,6 +33,14 @@ def _parser() -> argparse.ArgumentParser:
     plan.add_argument("--json", help="write the plan JSON to FILE, or - for stdout")
     plan.add_argument("--csv", help="write per-point arrays to FILE")
     plan.add_argument("--plot", help="write a figure (PNG) to FILE")
+    plan.add_argument("--start-s", type=float, help="plan the rest of the route from this "
+                      "arc length S in m (default 0)")
+    plan.add_argument("--start-speed", type=float, help="speed V in m/s at the start "
+                      "(default planner.start_speed)")
+    plan.add_argument("--start-acceleration", type=float, help="acceleration A in m/s^2 at "
+                      "the start, held within planner.jerk_max (default free)")
+    plan.add_argument("--arrive-by", type=float, help="deadline at the end of the route, "
+                      "SECONDS after the start")
     cmp_ = sub.add_parser("compare-track", help="a recorded track against planned profiles")
     cmp_.add_argument("track", help=".geojson LineString in lon/lat with properties.times_s")
     cmp_.add_argument("--config", help="ROS 2 params file (default: built-in parameters)")
@@ -79,7 +88,10 @@ def _summary_lines(plan: Plan) -> list[str]:
             f"{s['heat_right']:.4g} N^2 m^2 s, max temperature L/R {temp['left']:.1f} / "
             f"{temp['right']:.1f} degC",
             f"solve {s['solve_time_s'] * 1e3:.0f} ms, route in to plan out "
-            f"{s['wall_time_s'] * 1e3:.0f} ms"]
+            f"{s['wall_time_s'] * 1e3:.0f} ms"] + [
+            f"deadline at s = {plan.grid.s[k]:,.0f} m: arrive by {plan.grid.deadline[k]:.1f} s, "
+            f"slack {slack:.1f} s" for k, slack in zip(plan.grid.deadline_nodes,
+                                                       s["deadline_slack_s"])]
 
 
 def cmd_plan(args) -> int:
@@ -94,7 +106,11 @@ def cmd_plan(args) -> int:
     for key, value in overrides.items():
         check_value("planner", key, value, "--")
     params = params.replace("planner", **overrides)
-    plan = plan_route(load_route(args.route), params)
+    start = None
+    if (args.start_s, args.start_speed, args.start_acceleration) != (None, None, None):
+        start = StartState(0.0 if args.start_s is None else args.start_s, args.start_speed,
+                           args.start_acceleration)
+    plan = plan_route(load_route(args.route), params, start, args.arrive_by)
     if args.json:
         write_json(plan.to_dict(), args.json)
     if args.csv:

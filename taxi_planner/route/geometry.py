@@ -30,6 +30,9 @@ class Grid:
     curvature: np.ndarray  # 1/m
     curvature_rate: np.ndarray  # 1/m^2, d(kappa)/ds
     speed_limit: np.ndarray  # m/s, eq. (34)
+    # s after the start state, per node: arrive by then (nan = none); None: no deadlines
+    deadline: np.ndarray | None = None
+    dwell: np.ndarray | None = None  # s, per node: a hold-short stop (v = 0) there if > 0
 
     @property
     def ds(self) -> np.ndarray:
@@ -40,9 +43,29 @@ class Grid:
     def n_points(self) -> int:
         return self.s.size
 
+    @property
+    def stops(self) -> np.ndarray:
+        """Indices of the nodes with a hold-short stop (b = 0 there)."""
+        return np.zeros(0, dtype=int) if self.dwell is None else np.flatnonzero(self.dwell > 0)
+
+    @property
+    def deadline_nodes(self) -> np.ndarray:
+        """Indices of the nodes with a deadline."""
+        if self.deadline is None:
+            return np.zeros(0, dtype=int)
+        return np.flatnonzero(np.isfinite(self.deadline))
+
+    def waited(self) -> np.ndarray:
+        """s per node: the dwell of the stops before it (0 without stops)."""
+        if self.dwell is None:
+            return np.zeros(self.n_points)
+        return np.concatenate([[0.0], np.cumsum(self.dwell[:-1])])
+
     def to_dict(self) -> dict[str, list[float]]:
-        return {k: getattr(self, k).tolist() for k in
-                ("s", "x", "y", "heading", "curvature", "curvature_rate", "speed_limit")}
+        out = {k: getattr(self, k).tolist() for k in
+               ("s", "x", "y", "heading", "curvature", "curvature_rate", "speed_limit")}
+        out["dwell_s"] = (np.zeros(self.n_points) if self.dwell is None else self.dwell).tolist()
+        return out
 
 
 def clean_points(x, y, where: str = "route") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -263,11 +286,28 @@ def speed_limits(curvature: np.ndarray, planner: Planner,
     return limit
 
 
-def build_grid(path: SmoothPath | ProfilePath, planner: Planner, limit_at=None) -> Grid:
+def with_nodes(s: np.ndarray, extra: np.ndarray, start: float = 0.0) -> np.ndarray:
+    """Nodes s (m) with a node at each extra arc length (snapped to an existing node within
+    MIN_BREAK_GAP), from `start` on: a node there, the nodes before it and the interior ones
+    within MIN_BREAK_GAP after it dropped."""
+    if start > s[0]:
+        keep = (s >= start + MIN_BREAK_GAP) | (np.arange(s.size) == s.size - 1)
+        s = np.concatenate([[start], s[keep]])
+    for q in np.unique(extra[(extra > s[0]) & (extra < s[-1])]):
+        i = int(np.argmin(np.abs(s - q)))
+        if abs(s[i] - q) >= MIN_BREAK_GAP:
+            s = np.insert(s, np.searchsorted(s, q), q)
+    return s
+
+
+def build_grid(path: SmoothPath | ProfilePath, planner: Planner, limit_at=None,
+               extra_nodes: np.ndarray | None = None, start: float | None = None) -> Grid:
     """Resample the path onto the paper's grid (ds_curve in curves, ds_straight on straights;
     on a path with curvature breaks, a node at every break: piece_nodes).
 
     limit_at, if given, maps arc lengths (m) to extra speed limits (m/s), e.g. from the route.
+    extra_nodes (m), if given, each get a node; start (m), if given, is the first node (the
+    route's s is kept: with_nodes). planner.start_speed applies at the first node.
     """
     breaks = getattr(path, "breaks", None)
     if breaks is not None:
@@ -276,18 +316,24 @@ def build_grid(path: SmoothPath | ProfilePath, planner: Planner, limit_at=None) 
         table = path.table()
         curved = np.abs(table["curvature"]) > 1.0 / planner.curve_radius
         s = grid_nodes(table["s"], curved, planner.ds_straight, planner.ds_curve)
+    if extra_nodes is not None or start is not None:
+        s = with_nodes(s, np.zeros(0) if extra_nodes is None else np.asarray(extra_nodes),
+                       0.0 if start is None else start)
     geo = path.sample(s)
     extra = None if limit_at is None else limit_at(s)
     limit = speed_limits(geo["curvature"], planner, extra)
-    check_boundary_speeds(s, limit, planner, path.where)
+    check_boundary_speeds(s, limit, planner, path.where,
+                          None if start is None else "the start state's speed")
     return Grid(s=s, speed_limit=limit, **geo)
 
 
 def check_boundary_speeds(s: np.ndarray, limit: np.ndarray, planner: Planner,
-                          where: str) -> None:
-    """The start and end speeds must respect the speed limit where they apply."""
+                          where: str, start_name: str | None = None) -> None:
+    """The start and end speeds must respect the speed limit where they apply; start_name
+    names the start speed where it is not planner.start_speed."""
     for key, idx in (("start_speed", 0), ("end_speed", -1)):
         v = getattr(planner, key)
+        name = start_name if idx == 0 and start_name else f"planner.{key}"
         if v > limit[idx]:
-            raise InputError(f"{where}: planner.{key} = {v} m/s exceeds the speed limit "
+            raise InputError(f"{where}: {name} = {v} m/s exceeds the speed limit "
                              f"{limit[idx]:.2f} m/s at s = {s[idx]:,.1f} m")

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..errors import InputError
 from .reference import ReferenceRoute
+from .schedule import check_schedule, per_vertex_values
 
 WGS84_A = 6378137.0
 WGS84_E2 = 6.69437999014e-3
@@ -32,6 +33,8 @@ class RouteInput:
     speed_limit: np.ndarray | None = None  # m/s per vertex, to the next vertex; nan = none
     smooth: bool = False  # True where the points already sample a smooth path
     first_pose: int = 0  # input pose index of the first point (after a pushback was cut off)
+    arrive_by: np.ndarray | None = None  # s after the start, per vertex: a deadline; nan = none
+    dwell: np.ndarray | None = None  # s per vertex: a hold-short stop (v = 0) there; 0 = none
 
 
 def lonlat_to_local(lon, lat, lon0: float, lat0: float) -> tuple[np.ndarray, np.ndarray]:
@@ -109,7 +112,7 @@ def _read_geojson(text: str, where: str) -> RouteInput:
 def route_from_geojson(doc, where: str) -> RouteInput:
     """A route from a parsed GeoJSON object (as for a .geojson file); `where` names it in
     messages (for example one feature of a file of movements)."""
-    coords, limits, times = [], [], []
+    coords, limits, times, arrive, dwell = [], [], [], [], []
     features = _line_features(doc, where)
     for k, feature in enumerate(features):
         key = f"features[{k}]" if len(features) > 1 else "geometry"
@@ -133,6 +136,10 @@ def route_from_geojson(doc, where: str) -> RouteInput:
             lim = np.full(len(arr), float(props.get("speed_limit") or np.nan))
         coords.append(arr)
         limits.append(lim)
+        for out, name, empty in ((arrive, "arrive_by", np.nan), (dwell, "dwell_s", 0.0)):
+            values = props.get(name)
+            out.append(np.full(len(arr), empty) if values is None else per_vertex_values(
+                values, len(arr), f"{key}.properties.{name}", where, empty))
         if props.get("times_s") is not None:
             times.append(np.asarray(props["times_s"], dtype=float))
     arr = np.concatenate(coords)
@@ -146,7 +153,12 @@ def route_from_geojson(doc, where: str) -> RouteInput:
         raise InputError(f"{where}: properties.times_s has {stamp.size} entries for "
                          f"{lon.size} vertices")
     limit = _check_limits(np.concatenate(limits), where)
-    return RouteInput(x, y, where, stamp, limit if np.isfinite(limit).any() else None)
+    arrive_by, wait = np.concatenate(arrive), np.concatenate(dwell)
+    arrive_by = arrive_by if np.isfinite(arrive_by).any() else None
+    wait = wait if np.any(wait != 0) else None
+    check_schedule(arrive_by, wait, where)
+    return RouteInput(x, y, where, stamp, limit if np.isfinite(limit).any() else None,
+                      arrive_by=arrive_by, dwell=wait)
 
 
 def _line_features(doc, where: str) -> list[dict]:

@@ -7,8 +7,8 @@ import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
+from ..errors import InputError
 from ..params import Planner
 from .geometry import (
     Grid,
@@ -21,6 +21,7 @@ from .geometry import (
     vertex_turns,
 )
 from .load import RouteInput
+from .schedule import StartState, check_start, node_values, vertex_arc_lengths, vertex_schedule
 from .smoothing import SIMPLIFY_SHARE, SmoothedRoute, smooth_polyline
 
 # auto: points that turn by less than SMOOTH_TURN at every vertex, SMOOTH_SEGMENT or less
@@ -74,9 +75,17 @@ def split_pushbacks(route: RouteInput, tolerance: float) -> tuple[RouteInput, di
     def cut(values):
         return None if values is None else np.asarray(values)[a:b]
 
+    for key, values, empty in (("arrive_by", route.arrive_by, np.nan),
+                               ("dwell_s", route.dwell, 0.0)):
+        if values is not None:
+            given = ~np.isnan(values) if np.isnan(empty) else values != empty
+            given[a:b] = False
+            if given.any():
+                raise InputError(f"{route.where}: pose {route.first_pose + int(np.argmax(given))}"
+                                 f": {key} on a pushback that is left out of the plan")
     return dataclasses.replace(route, x=cut(route.x), y=cut(route.y), times=cut(route.times),
-                               speed_limit=cut(route.speed_limit),
-                               first_pose=route.first_pose + a), left_out
+                               speed_limit=cut(route.speed_limit), arrive_by=cut(route.arrive_by),
+                               dwell=cut(route.dwell), first_pose=route.first_pose + a), left_out
 
 
 def corner_speed_limit(turn: float, planner: Planner) -> float:
@@ -91,8 +100,7 @@ def _vertex_limits(route: RouteInput, sx: np.ndarray, sy: np.ndarray, s: np.ndar
     """Per-vertex limits (applying from a vertex to the next) as a function of path s."""
     if route.speed_limit is None or not np.isfinite(route.speed_limit).any():
         return None
-    _, nearest = cKDTree(np.column_stack([sx, sy])).query(np.column_stack([route.x, route.y]))
-    s_vertex = np.maximum.accumulate(s[nearest])
+    s_vertex = vertex_arc_lengths(route.x, route.y, sx, sy, s)
     limits = np.where(np.isfinite(route.speed_limit), route.speed_limit, np.inf)
 
     def at(q):
@@ -102,16 +110,38 @@ def _vertex_limits(route: RouteInput, sx: np.ndarray, sy: np.ndarray, s: np.ndar
     return at
 
 
-def prepare_route(route: RouteInput, planner: Planner) -> PreparedRoute:
+def _scheduled_grid(route: RouteInput, path, planner: Planner, limit_at, samples,
+                    start: StartState | None, arrive_by: float | None) -> Grid:
+    """The grid from the start state on, with the route's deadlines and stops at its nodes
+    (route.schedule); samples: the path's (x, y, s) that the vertices map to."""
+    if start is not None:
+        check_start(start, path.length, route.where)
+    if route.arrive_by is None and route.dwell is None and arrive_by is None:
+        return build_grid(path, planner, limit_at, start=None if start is None else start.s)
+    s0 = 0.0 if start is None else start.s
+    s_vertex = vertex_arc_lengths(route.x, route.y, *samples)
+    schedule = vertex_schedule(s_vertex, route.arrive_by, route.dwell, s0)
+    grid = build_grid(path, planner, limit_at, extra_nodes=schedule.nodes,
+                      start=None if start is None else start.s)
+    deadline, dwell = node_values(grid.s, schedule, arrive_by, route.where)
+    return dataclasses.replace(grid, deadline=deadline, dwell=dwell)
+
+
+def prepare_route(route: RouteInput, planner: Planner, start: StartState | None = None,
+                  arrive_by: float | None = None) -> PreparedRoute:
     """Leave out pushbacks at the ends, smooth the route (unless it is already smooth) and
-    build its grid and limits."""
+    build its grid and limits; from start.s on (m) if a start state is given, with the
+    route's deadlines and stops and a deadline arrive_by (s after the start) at the end.
+    planner.start_speed is the speed at the first node."""
     route, pushback = split_pushbacks(route, SIMPLIFY_SHARE * planner.max_deviation)
     if route.smooth or planner.smoothing == "spline" or (
             planner.smoothing == "auto" and already_smooth(route)):
         path = SmoothPath(route.x, route.y, route.where)
         s_samples = path.table()
-        vertex = _vertex_limits(route, s_samples["x"], s_samples["y"], s_samples["s"])
-        return PreparedRoute(build_grid(path, planner, vertex), path, None, pushback)
+        samples = (s_samples["x"], s_samples["y"], s_samples["s"])
+        vertex = _vertex_limits(route, *samples)
+        grid = _scheduled_grid(route, path, planner, vertex, samples, start, arrive_by)
+        return PreparedRoute(grid, path, None, pushback)
     smoothed = smooth_polyline(route.x, route.y, planner.min_turn_radius,
                                planner.max_deviation, route.where, route.first_pose)
     path = ProfilePath(smoothed.s, smoothed.x, smoothed.y, smoothed.heading,
@@ -125,4 +155,6 @@ def prepare_route(route: RouteInput, planner: Planner) -> PreparedRoute:
             out[(q >= a) & (q <= b)] = np.minimum(out[(q >= a) & (q <= b)], v)
         return out if vertex is None else np.minimum(out, vertex(q))
 
-    return PreparedRoute(build_grid(path, planner, limit_at), path, smoothed, pushback)
+    grid = _scheduled_grid(route, path, planner, limit_at, (smoothed.x, smoothed.y, smoothed.s),
+                           start, arrive_by)
+    return PreparedRoute(grid, path, smoothed, pushback)

@@ -34,11 +34,13 @@ from .affine import Affine
 from .cvxpy_backend import (
     BETA_MAX,
     BETA_TRUST,
+    DEADLINE_WEIGHT,
     LIMIT_WEIGHT,
     REVERSAL_ROW_SHARE,
     SMOOTHING,
     LimitRows,
     Solution,
+    deadline_rows,
     power_tangent,
 )
 
@@ -166,9 +168,13 @@ class _Builder:
                             soc_dims=tuple(soc_dims), layout=dict(self.layout))
 
 
-def _pinned(var: Affine, n: int, first: float, last: float | None = None) -> Affine:
-    """A node vector of n entries: first (and last) fixed, the others the entries of var."""
+def _pinned(var: Affine, n: int, first: float, last: float | None = None,
+            zeros: np.ndarray | None = None) -> Affine:
+    """A node vector of n entries: first (and last, and those at zeros: 0) fixed, the others
+    the entries of var."""
     inner = np.arange(1, n - (last is not None))
+    if zeros is not None:
+        inner = np.setdiff1d(inner, zeros)
     embed = sp.csr_matrix((np.ones(inner.size), (inner, np.arange(inner.size))),
                           shape=(n, inner.size))
     const = np.zeros(n)
@@ -192,9 +198,10 @@ def build(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     cones = _Builder()
     ones = np.ones(m)
 
-    # b / v_ref^2 at the nodes, the ends fixed by the boundary speeds
-    bt = _pinned(cones.variable("b", n - 2), n, pl.start_speed**2 / b_ref,
-                 pl.end_speed**2 / b_ref)
+    # b / v_ref^2 at the nodes, the ends fixed by the boundary speeds, the hold-short stops 0
+    stops = grid.stops
+    bt = _pinned(cones.variable("b", n - 2 - stops.size), n, pl.start_speed**2 / b_ref,
+                 pl.end_speed**2 / b_ref, stops if stops.size else None)
     free = effort.D_beta is not None
     if free:
         beta = cones.variable("beta", n)  # at the nodes
@@ -242,12 +249,14 @@ def build(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     else:
         # eq. (12) with the wheel speeds (1 -/+ a kappa) v / R_R, as tangents at tangent_at
         for tt, factor in zip((tl, tr), wheel_speed_factors(grid.curvature, ac)):
-            top, k = power_tangent(tangent_at, factor, params)
+            top, k = power_tangent(tangent_at, factor, params, stops)
             cap = (top - k * (b - tangent_at)) / t_ref
             cones.abs_le(tt, cap[:-1] + sigma)
             cones.abs_le(tt, cap[1:] + sigma)
 
     travel_time = (2 / v_ref) * d.dot(ds)  # eq. (30)
+    if grid.dwell is not None:  # the stops' dwells, a constant
+        travel_time = travel_time + float(grid.dwell.sum())
     drive_fuel = Affine.constant(np.zeros(1))
     if epsilon < 1:
         pos_l = cones.variable("pos_l", m, nonneg=True)
@@ -300,6 +309,10 @@ def build(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
         gap_rel = (0.5 / gap0) * (dt_tan[:-1] + dt_tan[1:])
         if pl.jerk_max is not None:  # |a_k+1 - a_k| <= j_max * gap
             cones.abs_le(a.diff() / (pl.jerk_max * gap0), gap_rel + slack("jerk", m - 1))
+        if pl.jerk_max is not None and limits.start_acceleration is not None:
+            # continuity with the start state: |a_0 - a0| <= j_max dt_0 / 2
+            cones.abs_le((a[:1] - limits.start_acceleration) / (pl.jerk_max * dt0[0] / 2),
+                         dt_tan[:1] / dt0[0] + slack("start_jerk", 1))
     if limits.steering is not None:
         delta0, d_force, d_beta, d_dbeta, force0, beta0, dbeta0 = limits.steering
         delta = delta0 + d_force * (f_ref * f - force0)  # eq. (4) linearised
@@ -318,15 +331,21 @@ def build(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
             if steps.size:
                 cones.nonneg(dirs * (x[steps + 1] - x[steps]) + REVERSAL_ROW_SHARE
                              + slack(name, steps.size))
+    if grid.deadline is not None:  # required arrival times, elastic (DEADLINE_WEIGHT)
+        rows, bound = deadline_rows(grid, v_ref)
+        late = slack("deadline", bound.size)
+        cones.nonneg(bound + late - rows @ d)
     fuel = apu.idle_fuel_flow * travel_time + drive_fuel  # eq. (32)
     objective = epsilon * travel_time + (1 - epsilon) * fuel  # eq. (33)
-    t_nominal = float(grid.s[-1] / v_ref)  # objective scale: the cost of a plan at v_ref
+    # objective scale: the cost of a plan at v_ref
+    t_nominal = float((grid.s[-1] - grid.s[0]) / v_ref)
     cost_scale = (epsilon + (1 - epsilon) * apu.idle_fuel_flow) * t_nominal
     scaled = objective / cost_scale
     if elastic is not None:
         scaled = scaled + elastic * sigma.total()
-    for rows in slacks.values():
-        scaled = scaled + LIMIT_WEIGHT * rows.total()
+    for name, rows in slacks.items():
+        weight = DEADLINE_WEIGHT if name == "deadline" else LIMIT_WEIGHT
+        scaled = scaled + weight * rows.total()
     if m > 1:
         # a tiny total variation of a picks the smooth optimum (cvxpy_backend.solve):
         # |diff a| <= u, SMOOTHING * sum u

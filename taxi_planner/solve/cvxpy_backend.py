@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
+import scipy.sparse as sp
 
 from ..model.flyability import REVERSAL_SHARE
 from ..model.vehicle import EffortMap, wheel_speed_factors
@@ -46,6 +47,7 @@ SOLVER_OPTS = dict(tol_gap_abs=1e-6, tol_gap_rel=1e-6, tol_feas=1e-7, reduced_to
                    reduced_tol_gap_rel=1e-5, reduced_tol_feas=1e-6)
 REVERSAL_ROW_SHARE = REVERSAL_SHARE * (1 - 1e-3)  # of the bound, a little inside the count's
 LIMIT_WEIGHT = 100.0  # exact L1 penalty per unit of slack on the issue-7 limits (scaled)
+DEADLINE_WEIGHT = 1e3  # the same per unit of deadline slack (of the deadline)
 
 
 @dataclass(frozen=True)
@@ -61,6 +63,8 @@ class LimitRows:
     reversal: ((steps, directions) of F_yf, (steps, directions) of T_r - T_l), the rows
       d (x_k+1 - x_k) >= -10 % of the bound against reversals (model.flyability.reversal_rows,
       collected by the sequential loop), or None.
+    start_acceleration: the start state's acceleration a0 (m/s^2), or None: with a jerk
+      limit, |a_0 - a0| <= jerk_max dt_0 / 2 on the first interval (dt_0 by dt_tangent).
     Every limit is elastic with its own slack at LIMIT_WEIGHT: each solve is feasible, and a
     plan is accepted only with zero slack; the slack says where a limit cannot be met.
     """
@@ -69,6 +73,7 @@ class LimitRows:
     dt_tangent: tuple | None = None
     steering: tuple | None = None
     reversal: tuple | None = None
+    start_acceleration: float | None = None
 
 
 @dataclass(frozen=True)
@@ -98,16 +103,33 @@ def _rotated_soc(x: cp.Expression, y: cp.Expression, *z: cp.Expression) -> cp.Co
     return cp.SOC(x + y, cp.vstack([2 * zk for zk in z] + [x - y]), axis=0)
 
 
-def power_tangent(b_hat: np.ndarray, wheel_factor: np.ndarray, params: Params):
+def power_tangent(b_hat: np.ndarray, wheel_factor: np.ndarray, params: Params,
+                  stops: np.ndarray | None = None):
     """Tangent of the exact power limit (12) at b_hat: T <= T0 - k (b - b_hat), per node.
 
     |T| omega <= P_max with omega = wheel_factor * sqrt(b) / R_R gives
     |T| <= f(b) = P_max R_R / (wheel_factor sqrt b). f is convex, so its tangent lies below it:
     a conservative, convex restriction that is exact at b_hat (model notes 7).
+    stops: nodes where b = 0 (hold-short stops): no power there, the cap is T_max (k = 0)
+    instead of the tangent's unbounded slope.
     """
     pr = params.motor.power_max * params.aircraft.wheel_radius / np.maximum(wheel_factor, 0.05)
     b_hat = np.maximum(b_hat, 1e-6)
-    return pr / np.sqrt(b_hat), 0.5 * pr * b_hat**-1.5
+    top, k = pr / np.sqrt(b_hat), 0.5 * pr * b_hat**-1.5
+    if stops is not None and stops.size:
+        top[stops], k[stops] = params.motor.torque_max, 0.0
+    return top, k
+
+
+def deadline_rows(grid: Grid, v_ref: float) -> tuple[sp.csr_matrix, np.ndarray]:
+    """The deadlines as rows L d <= r on the inverse interval speeds d (eq. 30's epigraph):
+    per deadline node k, (time to k + the dwell of the stops before k) / T_k <= 1, with the
+    time to k = 2 / v_ref * sum of ds_i d_i over the intervals before k."""
+    nodes = grid.deadline_nodes
+    due = grid.deadline[nodes]
+    before = np.arange(grid.n_points - 1)[None, :] < nodes[:, None]
+    rows = sp.csr_matrix(before * (2 * grid.ds / v_ref)[None, :] / due[:, None])
+    return rows, 1.0 - grid.waited()[nodes] / due
 
 
 def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
@@ -185,6 +207,8 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
         _rotated_soc(bt, np.ones(n), c),
         _rotated_soc(d, c[:-1] + c[1:], np.ones(m)),
     ]
+    if grid.stops.size:  # hold-short stops: v = 0 there
+        cons.append(bt[grid.stops] == 0)
     if free:
         cons += [cp.abs(beta) <= BETA_MAX, cp.abs(beta - beta_hat) <= beta_trust]
     # the power limit holds at both ends' speeds of each interval: for a torque held over the
@@ -197,11 +221,13 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     else:
         # eq. (12) with the wheel speeds (1 -/+ a kappa) v / R_R, as tangents at tangent_at
         for tt, factor in zip((tl, tr), wheel_speed_factors(grid.curvature, ac)):
-            top, k = power_tangent(tangent_at, factor, params)
+            top, k = power_tangent(tangent_at, factor, params, grid.stops)
             cap = (top - cp.multiply(k, b - tangent_at)) / t_ref
             cons += [cp.abs(tt) <= cap[:-1] + sigma, cp.abs(tt) <= cap[1:] + sigma]
 
     travel_time = 2 * (ds @ d) / v_ref  # eq. (30)
+    if grid.dwell is not None:  # the stops' dwells, a constant
+        travel_time = travel_time + float(grid.dwell.sum())
     fuel_terms = epsilon < 1
     drive_fuel = cp.Constant(0.0)
     if fuel_terms:
@@ -253,6 +279,10 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
         gap_rel = cp.multiply(0.5 / gap0, dt_tan[:-1] + dt_tan[1:])
         if pl.jerk_max is not None:  # |a_k+1 - a_k| <= j_max * gap
             cons.append(cp.abs(cp.diff(a)) / (pl.jerk_max * gap0) <= gap_rel + slack("jerk", m - 1))
+        if pl.jerk_max is not None and limits.start_acceleration is not None:
+            # continuity with the start state: |a_0 - a0| <= j_max dt_0 / 2
+            cons.append(cp.abs(a[:1] - limits.start_acceleration) / (pl.jerk_max * dt0[0] / 2)
+                        <= dt_tan[:1] / dt0[0] + slack("start_jerk", 1))
     if limits.steering is not None:
         delta0, d_force, d_beta, d_dbeta, force0, beta0, dbeta0 = limits.steering
         delta = delta0 + cp.multiply(d_force, f_ref * f - force0)  # eq. (4) linearised
@@ -272,12 +302,20 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
             if steps.size:
                 cons.append(cp.multiply(dirs, x[steps + 1] - x[steps])
                             >= -REVERSAL_ROW_SHARE - slack(name, steps.size))
+    if grid.deadline is not None:  # required arrival times, elastic (DEADLINE_WEIGHT)
+        rows, bound = deadline_rows(grid, v_ref)
+        late = cp.Variable(bound.size, nonneg=True, name="slack_deadline")
+        cons.append(rows @ d <= bound + late)
     fuel = apu.idle_fuel_flow * travel_time + drive_fuel  # eq. (32)
     objective = epsilon * travel_time + (1 - epsilon) * fuel  # eq. (33)
-    t_nominal = float(grid.s[-1] / v_ref)  # objective scale: the cost of a plan at v_ref
+    # objective scale: the cost of a plan at v_ref
+    t_nominal = float((grid.s[-1] - grid.s[0]) / v_ref)
     cost_scale = (epsilon + (1 - epsilon) * apu.idle_fuel_flow) * t_nominal
     penalty = elastic * cp.sum(sigma) if elastic is not None else 0.0
     penalty = penalty + LIMIT_WEIGHT * sum(cp.sum(v) for v in slack_vars.values())
+    if grid.deadline is not None:
+        penalty = penalty + DEADLINE_WEIGHT * cp.sum(late)
+        slack_vars["deadline"] = late
     # The efforts see b through the interval means and the accelerations; an alternating b
     # under a binding midpoint bound (the nose-gear force in a tight arc) is seen by the time
     # only at second order, so the solver's tolerance leaves it in a (chatter of the torque

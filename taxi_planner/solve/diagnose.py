@@ -230,6 +230,21 @@ def diagnose_limits(grid: Grid, params: Params, sol, slip: Sideslip) -> str:
         return (f"infeasible: {_node_place(grid, i + 1)} needs steering rate "
                 f"{np.rad2deg(rate):.0f} deg/s > aircraft.steering_rate_max = "
                 f"{np.rad2deg(ac.steering_rate_max):.0f} deg/s at {v[i + 1]:.1f} m/s")
+    if name == "start_jerk":
+        return (f"infeasible: the start state's acceleration cannot be followed within "
+                f"planner.jerk_max = {pl.jerk_max:g} m/s^3: the closest plan starts at "
+                f"{sol.a[0]:.3f} m/s^2")
     jerk = abs(step_rates(sol.a, dt)[i])
     return (f"infeasible: {_node_place(grid, i + 1)} needs jerk {jerk:.2f} m/s^3 > "
             f"planner.jerk_max = {pl.jerk_max:g} m/s^3")
+
+
+def diagnose_deadline(grid: Grid, earliest: np.ndarray) -> str:
+    """The first deadline that cannot be met, with the earliest possible arrival there
+    (s after the start, per node: the time-optimal plan's arrival times)."""
+    nodes = grid.deadline_nodes
+    late = earliest[nodes] - grid.deadline[nodes]
+    k = int(nodes[np.argmax(late)])
+    return (f"infeasible: arrive_by {grid.deadline[k]:.1f} s at s = {grid.s[k]:,.1f} m cannot "
+            f"be met: the earliest possible arrival there is {earliest[k]:.1f} s "
+            f"(time-optimal plan)")
