@@ -16,7 +16,7 @@ import numpy as np
 
 from ..errors import InputError
 from .reference import ReferenceRoute
-from .schedule import check_schedule, per_vertex_values
+from .schedule import per_vertex_values
 
 WGS84_A = 6378137.0
 WGS84_E2 = 6.69437999014e-3
@@ -156,7 +156,6 @@ def route_from_geojson(doc, where: str) -> RouteInput:
     arrive_by, wait = np.concatenate(arrive), np.concatenate(dwell)
     arrive_by = arrive_by if np.isfinite(arrive_by).any() else None
     wait = wait if np.any(wait != 0) else None
-    check_schedule(arrive_by, wait, where)
     return RouteInput(x, y, where, stamp, limit if np.isfinite(limit).any() else None,
                       arrive_by=arrive_by, dwell=wait)
 

@@ -21,7 +21,14 @@ from .geometry import (
     vertex_turns,
 )
 from .load import RouteInput
-from .schedule import StartState, check_start, node_values, vertex_arc_lengths, vertex_schedule
+from .schedule import (
+    StartState,
+    check_schedule,
+    check_start,
+    node_values,
+    vertex_arc_lengths,
+    vertex_schedule,
+)
 from .smoothing import SIMPLIFY_SHARE, SmoothedRoute, smooth_polyline
 
 # auto: points that turn by less than SMOOTH_TURN at every vertex, SMOOTH_SEGMENT or less
@@ -133,6 +140,7 @@ def prepare_route(route: RouteInput, planner: Planner, start: StartState | None 
     build its grid and limits; from start.s on (m) if a start state is given, with the
     route's deadlines and stops and a deadline arrive_by (s after the start) at the end.
     planner.start_speed is the speed at the first node."""
+    check_schedule(route.arrive_by, route.dwell, route.where)
     route, pushback = split_pushbacks(route, SIMPLIFY_SHARE * planner.max_deviation)
     if route.smooth or planner.smoothing == "spline" or (
             planner.smoothing == "auto" and already_smooth(route)):

@@ -205,7 +205,11 @@ def build(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     free = effort.D_beta is not None
     if free:
         beta = cones.variable("beta", n)  # at the nodes
-    c = cones.variable("c", n)  # c <= sqrt(b) / v_ref
+    c = cones.variable("c", n - stops.size)  # c <= sqrt(b) / v_ref
+    if stops.size:  # c = 0 at the stops (b = 0; not a cone at its tip)
+        moving = np.setdiff1d(np.arange(n), stops)
+        c = sp.csr_matrix((np.ones(moving.size), (moving, np.arange(moving.size))),
+                          shape=(n, moving.size)) @ c
     d = cones.variable("d", m)  # d >= v_ref / (sqrt b_i + sqrt b_i+1)
     sigma = cones.variable("sigma", m, nonneg=True) if elastic is not None else 0.0
     b = b_ref * bt
@@ -232,7 +236,10 @@ def build(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     for effort_row in (tl, tr, f):
         cones.abs_le(effort_row, 1 + sigma)
     # eq. (30) epigraphs: c^2 <= b, d (c_i + c_i+1) >= 1
-    cones.rotated_soc(bt, Affine.constant(np.ones(n)), c)
+    if stops.size:
+        cones.rotated_soc(bt[moving], Affine.constant(np.ones(moving.size)), c[moving])
+    else:
+        cones.rotated_soc(bt, Affine.constant(np.ones(n)), c)
     c_sum = c[:-1] + c[1:]
     cones.rotated_soc(d, c_sum, Affine.constant(ones))
     if free:  # |beta| <= BETA_MAX and |beta - beta_hat| <= beta_trust, as one interval

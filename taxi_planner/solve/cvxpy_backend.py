@@ -170,6 +170,7 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     c = cp.Variable(n, name="sqrt_b")  # c <= sqrt(b) / v_ref
     d = cp.Variable(m, name="inv_speed")  # d >= v_ref / (sqrt b_i + sqrt b_i+1)
     b = b_ref * bt
+    moving = np.setdiff1d(np.arange(n), grid.stops)  # the nodes without a stop
     # eq. (18) per interval, exactly: constant a over the interval, b_mid the ends' mean
     a = cp.multiply(b_ref / (2 * ds), bt[1:] - bt[:-1])
     b_mid = midpoints(b)
@@ -203,12 +204,13 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
         bt[-1] == pl.end_speed**2 / b_ref,
         # eq. (11) torque bounds and the nose-gear bound (elastic: plus slack)
         cp.abs(tl) <= 1 + sigma, cp.abs(tr) <= 1 + sigma, cp.abs(f) <= 1 + sigma,
-        # eq. (30) epigraphs: c^2 <= b, d (c_i + c_i+1) >= 1
-        _rotated_soc(bt, np.ones(n), c),
+        # eq. (30) epigraphs: c^2 <= b (where it moves), d (c_i + c_i+1) >= 1
+        _rotated_soc(bt[moving], np.ones(moving.size), c[moving]) if grid.stops.size
+        else _rotated_soc(bt, np.ones(n), c),
         _rotated_soc(d, c[:-1] + c[1:], np.ones(m)),
     ]
-    if grid.stops.size:  # hold-short stops: v = 0 there
-        cons.append(bt[grid.stops] == 0)
+    if grid.stops.size:  # hold-short stops: v = 0 there, c = 0 (not a cone at its tip)
+        cons += [bt[grid.stops] == 0, c[grid.stops] == 0]
     if free:
         cons += [cp.abs(beta) <= BETA_MAX, cp.abs(beta - beta_hat) <= beta_trust]
     # the power limit holds at both ends' speeds of each interval: for a torque held over the
