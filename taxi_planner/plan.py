@@ -28,7 +28,7 @@ from .route.operators import midpoints
 from .route.prepare import prepare_route
 from .route.schedule import StartState
 from .solve.backends import solve
-from .solve.cvxpy_backend import BETA_TRUST, LimitRows
+from .solve.cvxpy_backend import BETA_TRUST, LimitRows, rest_nodes
 from .solve.diagnose import (
     diagnose_deadline,
     diagnose_infeasible,
@@ -273,7 +273,7 @@ def solve_sequential(grid: Grid, params: Params, start_acceleration: float | Non
                 and (sol.slack is None or sol.slack.max() <= SLACK_TOL)):
             break  # converged onto a limit it cannot meet: diagnosed in plan_on_grid
         b_hat = np.maximum(sol.b, 1e-6)
-        b_hat[grid.stops] = 0.0
+        b_hat[rest_nodes(grid, params)] = 0.0
         force_hat = sol.nose_force
         # next linearisation point: under-relaxed, which damps two-cycles and keeps the
         # fixed points (where solution and point agree)
@@ -317,13 +317,14 @@ def limit_rows(grid: Grid, params: Params, b_hat: np.ndarray, force_hat: np.ndar
     and interval sideslip slip (the previous iterate); the temperature rows only if thermal."""
     ac, pl = params.aircraft, params.planner
     tangent = model.interval_time_tangent(grid.s, b_hat) + (b_hat,)
-    if grid.stops.size:  # b = 0 at a stop: dt there is not smooth there, and b is fixed
+    rest = rest_nodes(grid, params)
+    if rest.size:  # b = 0 (fixed) at rest: dt is not smooth there
         _, g_lo, g_hi, _ = tangent
         root = np.sqrt(np.maximum(b_hat, 1e-8))
-        root[grid.stops] = 0.0
+        root[rest] = 0.0
         g_lo, g_hi = g_lo.copy(), g_hi.copy()
-        g_lo[grid.stops[grid.stops < g_lo.size]] = 0.0
-        g_hi[grid.stops[grid.stops > 0] - 1] = 0.0
+        g_lo[rest[rest < g_lo.size]] = 0.0
+        g_hi[rest[rest > 0] - 1] = 0.0
         tangent = (model.interval_times(grid.s, root), g_lo, g_hi, b_hat)
     thermal_rows = (model.cooling_factors(tangent[0], params.motor)
                     if thermal and pl.thermal_limit == "temperature" else None)
@@ -398,7 +399,7 @@ def _node_rates(x: np.ndarray, dt: np.ndarray) -> np.ndarray:
 def _post_process(grid: Grid, params: Params, slip: model.Sideslip, sol) -> Plan:
     ac, mo, apu, pl = params.aircraft, params.motor, params.apu, params.planner
     v = np.sqrt(np.maximum(sol.b, 0.0))
-    v[grid.stops] = 0.0  # b = 0 there to the solver's tolerance
+    v[rest_nodes(grid, params)] = 0.0  # b = 0 there to the solver's tolerance
     dt = model.interval_times(grid.s, v)
     t = np.concatenate([[0.0], np.cumsum(dt)]) + grid.waited()
     kappa = model.interval_curvature(grid.s, grid.curvature)[0]
@@ -629,7 +630,9 @@ def plan_route(route: RouteInput, params: Params, start: StartState | None = Non
         raise InputError(f"{route.where}: arrive_by = {arrive_by} s must be positive (s after "
                          "the start; a deadline <= 0 is in the past)")
     if start is not None and start.speed is not None and np.isfinite(start.speed):
-        params = params.replace("planner", start_speed=max(float(start.speed), 0.0))
+        # planner.start_speed > 0 (its range); a start state may be at rest (v0 = 0)
+        params = dataclasses.replace(params, planner=dataclasses.replace(
+            params.planner, start_speed=max(float(start.speed), 0.0)))
     prepared = prepare_route(route, params.planner, start, arrive_by)
     prepare_time = time.perf_counter() - started
     plan = plan_on_grid(prepared.grid, params, started=started,

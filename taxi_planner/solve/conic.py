@@ -42,6 +42,7 @@ from .cvxpy_backend import (
     Solution,
     deadline_rows,
     power_tangent,
+    rest_nodes,
 )
 
 
@@ -205,9 +206,10 @@ def build(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     free = effort.D_beta is not None
     if free:
         beta = cones.variable("beta", n)  # at the nodes
-    c = cones.variable("c", n - stops.size)  # c <= sqrt(b) / v_ref
-    if stops.size:  # c = 0 at the stops (b = 0; not a cone at its tip)
-        moving = np.setdiff1d(np.arange(n), stops)
+    rest = rest_nodes(grid, params)
+    c = cones.variable("c", n - rest.size)  # c <= sqrt(b) / v_ref
+    if rest.size:  # c = 0 where at rest (b = 0; not a cone at its tip)
+        moving = np.setdiff1d(np.arange(n), rest)
         c = sp.csr_matrix((np.ones(moving.size), (moving, np.arange(moving.size))),
                           shape=(n, moving.size)) @ c
     d = cones.variable("d", m)  # d >= v_ref / (sqrt b_i + sqrt b_i+1)
@@ -236,7 +238,7 @@ def build(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     for effort_row in (tl, tr, f):
         cones.abs_le(effort_row, 1 + sigma)
     # eq. (30) epigraphs: c^2 <= b, d (c_i + c_i+1) >= 1
-    if stops.size:
+    if rest.size:
         cones.rotated_soc(bt[moving], Affine.constant(np.ones(moving.size)), c[moving])
     else:
         cones.rotated_soc(bt, Affine.constant(np.ones(n)), c)
@@ -256,7 +258,7 @@ def build(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     else:
         # eq. (12) with the wheel speeds (1 -/+ a kappa) v / R_R, as tangents at tangent_at
         for tt, factor in zip((tl, tr), wheel_speed_factors(grid.curvature, ac)):
-            top, k = power_tangent(tangent_at, factor, params, stops)
+            top, k = power_tangent(tangent_at, factor, params, rest)
             cap = (top - k * (b - tangent_at)) / t_ref
             cones.abs_le(tt, cap[:-1] + sigma)
             cones.abs_le(tt, cap[1:] + sigma)

@@ -121,6 +121,14 @@ def power_tangent(b_hat: np.ndarray, wheel_factor: np.ndarray, params: Params,
     return top, k
 
 
+def rest_nodes(grid: Grid, params: Params) -> np.ndarray:
+    """The nodes where b = 0: the hold-short stops and the first node from standstill (a
+    start state at rest). There sqrt(b) = 0 is not a cone at its tip but a constant, and the
+    tangents at b (power, interval time) are replaced (power_tangent, plan.limit_rows)."""
+    rest = grid.stops
+    return np.concatenate([[0], rest]) if params.planner.start_speed == 0 else rest
+
+
 def deadline_rows(grid: Grid, v_ref: float) -> tuple[sp.csr_matrix, np.ndarray]:
     """The deadlines as rows L d <= r on the inverse interval speeds d (eq. 30's epigraph):
     per deadline node k, (time to k + the dwell of the stops before k) / T_k <= 1, with the
@@ -170,7 +178,8 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     c = cp.Variable(n, name="sqrt_b")  # c <= sqrt(b) / v_ref
     d = cp.Variable(m, name="inv_speed")  # d >= v_ref / (sqrt b_i + sqrt b_i+1)
     b = b_ref * bt
-    moving = np.setdiff1d(np.arange(n), grid.stops)  # the nodes without a stop
+    rest = rest_nodes(grid, params)
+    moving = np.setdiff1d(np.arange(n), rest)  # the nodes where the aircraft moves
     # eq. (18) per interval, exactly: constant a over the interval, b_mid the ends' mean
     a = cp.multiply(b_ref / (2 * ds), bt[1:] - bt[:-1])
     b_mid = midpoints(b)
@@ -205,12 +214,12 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
         # eq. (11) torque bounds and the nose-gear bound (elastic: plus slack)
         cp.abs(tl) <= 1 + sigma, cp.abs(tr) <= 1 + sigma, cp.abs(f) <= 1 + sigma,
         # eq. (30) epigraphs: c^2 <= b (where it moves), d (c_i + c_i+1) >= 1
-        _rotated_soc(bt[moving], np.ones(moving.size), c[moving]) if grid.stops.size
+        _rotated_soc(bt[moving], np.ones(moving.size), c[moving]) if rest.size
         else _rotated_soc(bt, np.ones(n), c),
         _rotated_soc(d, c[:-1] + c[1:], np.ones(m)),
     ]
-    if grid.stops.size:  # hold-short stops: v = 0 there, c = 0 (not a cone at its tip)
-        cons += [bt[grid.stops] == 0, c[grid.stops] == 0]
+    if rest.size:  # hold-short stops: v = 0 there; c = 0 where at rest
+        cons += [bt[grid.stops] == 0, c[rest] == 0]
     if free:
         cons += [cp.abs(beta) <= BETA_MAX, cp.abs(beta - beta_hat) <= beta_trust]
     # the power limit holds at both ends' speeds of each interval: for a torque held over the
@@ -223,7 +232,7 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     else:
         # eq. (12) with the wheel speeds (1 -/+ a kappa) v / R_R, as tangents at tangent_at
         for tt, factor in zip((tl, tr), wheel_speed_factors(grid.curvature, ac)):
-            top, k = power_tangent(tangent_at, factor, params, grid.stops)
+            top, k = power_tangent(tangent_at, factor, params, rest)
             cap = (top - cp.multiply(k, b - tangent_at)) / t_ref
             cons += [cp.abs(tt) <= cap[:-1] + sigma, cp.abs(tt) <= cap[1:] + sigma]
 
