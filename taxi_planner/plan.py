@@ -111,11 +111,12 @@ class Plan:
     def to_dict(self) -> dict:
         """The plan JSON of the CLI contract."""
         g = self.grid
-        deadlines = [{"s_m": float(g.s[k]), "arrive_by_s": float(g.deadline[k])}
-                     for k in g.deadline_nodes]
+        objective = {"epsilon": self.epsilon, "heat_limit": self.heat_limit}
+        if g.deadline is not None:
+            objective["deadlines"] = [{"s_m": float(g.s[k]), "arrive_by_s": float(g.deadline[k])}
+                                      for k in g.deadline_nodes]
         return {"status": "optimal", "cornering_model": self.cornering_model,
-                "objective": {"epsilon": self.epsilon, "heat_limit": self.heat_limit,
-                              "deadlines": deadlines},
+                "objective": objective,
                 "summary": self.summary, "parameters": self.params.to_dict(),
                 "grid": self.grid.to_dict(), "solution": self.solution_dict()}
 
@@ -435,8 +436,10 @@ def _post_process(grid: Grid, params: Params, slip: model.Sideslip, sol) -> Plan
                       "differential_torque": reversals(sol.torque_r - sol.torque_l,
                                                        mo.torque_max)},
         "n_points": int(grid.n_points),
-        "deadline_slack_s": [float(grid.deadline[k] - t[k]) for k in grid.deadline_nodes],
     }
+    if grid.deadline is not None:
+        summary["deadline_slack_s"] = [float(grid.deadline[k] - t[k])
+                                       for k in grid.deadline_nodes]
     if grid.dwell is not None:
         summary["dwell_total_s"] = float(grid.dwell.sum())
     if grid.deadline is not None and pl.epsilon < 1:

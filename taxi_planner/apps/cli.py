@@ -91,7 +91,7 @@ def _summary_lines(plan: Plan) -> list[str]:
             f"{s['wall_time_s'] * 1e3:.0f} ms"] + [
             f"deadline at s = {plan.grid.s[k]:,.0f} m: arrive by {plan.grid.deadline[k]:.1f} s, "
             f"slack {slack:.1f} s" for k, slack in zip(plan.grid.deadline_nodes,
-                                                       s["deadline_slack_s"])]
+                                                       s.get("deadline_slack_s", []))]
 
 
 def cmd_plan(args) -> int:

@@ -64,7 +64,8 @@ class Grid:
     def to_dict(self) -> dict[str, list[float]]:
         out = {k: getattr(self, k).tolist() for k in
                ("s", "x", "y", "heading", "curvature", "curvature_rate", "speed_limit")}
-        out["dwell_s"] = (np.zeros(self.n_points) if self.dwell is None else self.dwell).tolist()
+        if self.dwell is not None:
+            out["dwell_s"] = self.dwell.tolist()
         return out
 
 
