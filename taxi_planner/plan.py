@@ -470,8 +470,8 @@ def verify(plan: Plan, sol, start_acceleration: float | None = None) -> None:
         k = due[np.argmax(plan.t[due] - g.deadline[due])]
         problems.append(f"arrival {plan.t[k]:.3f} s at s = {g.s[k]:,.1f} m after its "
                         f"deadline {g.deadline[k]:.3f} s")
-    if np.any(plan.v[g.stops] != 0):
-        problems.append("speed not zero at a hold-short stop")
+    if g.stops.size and np.abs(sol.b[g.stops]).max() > 1e-6 * g.speed_limit.max() ** 2:
+        problems.append("the solver's speed is not zero at a hold-short stop")
     jerk = p.planner.jerk_max
     if start_acceleration is not None and jerk is not None and abs(
             plan.a[0] - start_acceleration) > jerk * (plan.t[1] - plan.t[0]) / 2 * (1 + LIMIT_TOL):
@@ -534,7 +534,8 @@ def resample(plan: Plan, period: float) -> dict[str, np.ndarray]:
     their interval, as planned (zero-order hold); the steering angle follows
     blended_steering through the intervals' midpoints, flat before the first and after the
     last; the sideslip and the path are interpolated in s. At a hold-short stop the aircraft
-    stands for the dwell (zero speed, acceleration and efforts), the steering held.
+    stands for the dwell (zero speed, acceleration and efforts); the steering angle runs
+    between the neighbouring intervals' as blended_steering has it.
     """
     if not period > 0:
         raise ValueError("period must be positive")
