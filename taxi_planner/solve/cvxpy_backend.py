@@ -122,11 +122,15 @@ def power_tangent(b_hat: np.ndarray, wheel_factor: np.ndarray, params: Params,
 
 
 def rest_nodes(grid: Grid, params: Params) -> np.ndarray:
-    """The nodes where b = 0: the hold-short stops and the first node from standstill (a
-    start state at rest). There sqrt(b) = 0 is not a cone at its tip but a constant, and the
-    tangents at b (power, interval time) are replaced (power_tangent, plan.limit_rows)."""
-    rest = grid.stops
-    return np.concatenate([[0], rest]) if params.planner.start_speed == 0 else rest
+    """The nodes where b = 0: the hold-short stops, the first node from standstill (a start
+    state at rest) and the last with planner.end_speed = 0. There sqrt(b) = 0 is a constant,
+    not a cone at its tip (where a solver's feasibility tolerance leaves sqrt(b) ~ 1e-4 of
+    v_ref and the time epigraph inexact), and the tangents at b (power, interval time) are
+    replaced (power_tangent, plan.limit_rows)."""
+    pl = params.planner
+    first = [0] if pl.start_speed == 0 else []
+    last = [grid.n_points - 1] if pl.end_speed == 0 else []
+    return np.concatenate([first, grid.stops, last]).astype(int)
 
 
 def deadline_rows(grid: Grid, v_ref: float) -> tuple[sp.csr_matrix, np.ndarray]:
