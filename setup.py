@@ -30,7 +30,7 @@ setup(
         "test": ["pytest", "pytest-xdist", "hypothesis", "toppra", "casadi", "mutmut", "ruff",
                  "import-linter"],
         "batch": ["ray", "pyarrow"],
-        "fast": ["numba"],
+        "fast": ["numba"],  # compiled kernels: the ipm back end, the scalar recurrences
     },
     zip_safe=True,
     maintainer="taxi_planner developers",
