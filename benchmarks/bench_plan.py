@@ -34,6 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
 from toppra_oracle import toppra_time  # noqa: E402
 
 from taxi_planner.apps.table2 import SETUPS, paper_setup  # noqa: E402
+from taxi_planner.errors import InfeasibleError, VerificationError  # noqa: E402
 from taxi_planner.params import Params  # noqa: E402
 from taxi_planner.plan import plan_route  # noqa: E402
 from taxi_planner.route.load import RouteInput, load_route  # noqa: E402
@@ -157,7 +158,12 @@ def default_model(backends: list[str], repeats: int) -> list[dict]:
         route = load_route(spec)
         for solver in backends:
             params = Params().replace("planner", solver=solver)
-            wall, plan = median_time(partial(plan_route, route, params), repeats)
+            try:
+                wall, plan = median_time(partial(plan_route, route, params), repeats)
+            except (InfeasibleError, VerificationError) as exc:  # said, and the run goes on
+                rows.append({"route": name, "solver": solver, "failed": str(exc)})
+                print(f"{name:>14} {solver:>9} failed: {exc}", flush=True)
+                continue
             r = {"route": name, "solver": solver, **row(plan, wall)}
             rows.append(r)
             print(f"{name:>14} {r['points']:7d} {solver:>9} {r['median_ms']:10.1f} "
@@ -175,7 +181,7 @@ def targets(paper: list[dict], default: list[dict], backends: list[str]) -> None
         slowest = max(ref, key=lambda r: r["median_ms"])
         per_point = {r["size"]: r["us_per_point"] for r in paper
                      if r["solver"] == solver and r["setup"] == "T"}
-        ours = [r["median_ms"] for r in default if r["solver"] == solver]
+        ours = [r["median_ms"] for r in default if r["solver"] == solver and "failed" not in r]
         print(f"{solver:>9}: T at {t['points']} points {t['median_ms']:.0f} ms = "
               f"{t['toppra_ratio']:.2f}x toppra (target <= 1, goal 1/3); slowest setup "
               f"{slowest['setup']} {slowest['median_ms']:.0f} ms (target 100); default model "
