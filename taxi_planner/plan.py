@@ -26,9 +26,9 @@ from .route.geometry import Grid
 from .route.load import RouteInput
 from .route.operators import midpoints
 from .route.prepare import prepare_route
-from .route.schedule import StartState
+from .route.schedule import StartState, rest_nodes
 from .solve.backends import solve
-from .solve.cvxpy_backend import BETA_TRUST, LimitRows, rest_nodes
+from .solve.cvxpy_backend import BETA_TRUST, LimitRows
 from .solve.diagnose import (
     diagnose_deadline,
     diagnose_infeasible,
@@ -274,7 +274,7 @@ def solve_sequential(grid: Grid, params: Params, start_acceleration: float | Non
                 and (sol.slack is None or sol.slack.max() <= SLACK_TOL)):
             break  # converged onto a limit it cannot meet: diagnosed in plan_on_grid
         b_hat = np.maximum(sol.b, 1e-6)
-        b_hat[rest_nodes(grid, params)] = 0.0
+        b_hat[rest_nodes(grid, params.planner)] = 0.0
         force_hat = sol.nose_force
         # next linearisation point: under-relaxed, which damps two-cycles and keeps the
         # fixed points (where solution and point agree)
@@ -317,16 +317,8 @@ def limit_rows(grid: Grid, params: Params, b_hat: np.ndarray, force_hat: np.ndar
     """The flyability limits linearised at node speeds b_hat, interval nose forces force_hat
     and interval sideslip slip (the previous iterate); the temperature rows only if thermal."""
     ac, pl = params.aircraft, params.planner
-    tangent = model.interval_time_tangent(grid.s, b_hat) + (b_hat,)
-    rest = rest_nodes(grid, params)
-    if rest.size:  # b = 0 (fixed) at rest: dt is not smooth there
-        _, g_lo, g_hi, _ = tangent
-        root = np.sqrt(np.maximum(b_hat, 1e-8))
-        root[rest] = 0.0
-        g_lo, g_hi = g_lo.copy(), g_hi.copy()
-        g_lo[rest[rest < g_lo.size]] = 0.0
-        g_hi[rest[rest > 0] - 1] = 0.0
-        tangent = (model.interval_times(grid.s, root), g_lo, g_hi, b_hat)
+    tangent = model.interval_time_tangent(grid.s, b_hat, rest_nodes(grid, params.planner)) + (
+        b_hat,)
     thermal_rows = (model.cooling_factors(tangent[0], params.motor)
                     if thermal and pl.thermal_limit == "temperature" else None)
     steering = None
@@ -400,7 +392,7 @@ def _node_rates(x: np.ndarray, dt: np.ndarray) -> np.ndarray:
 def _post_process(grid: Grid, params: Params, slip: model.Sideslip, sol) -> Plan:
     ac, mo, apu, pl = params.aircraft, params.motor, params.apu, params.planner
     v = np.sqrt(np.maximum(sol.b, 0.0))
-    v[rest_nodes(grid, params)] = 0.0  # b = 0 there to the solver's tolerance
+    v[rest_nodes(grid, params.planner)] = 0.0  # b = 0 there to the solver's tolerance
     dt = model.interval_times(grid.s, v)
     t = np.concatenate([[0.0], np.cumsum(dt)]) + grid.waited()
     kappa = model.interval_curvature(grid.s, grid.curvature)[0]

@@ -248,17 +248,26 @@ def interval_times(s: np.ndarray, v: np.ndarray) -> np.ndarray:
     return 2.0 * np.diff(s) / (v[:-1] + v[1:])
 
 
-def interval_time_tangent(s: np.ndarray, b_hat: np.ndarray):
+def interval_time_tangent(s: np.ndarray, b_hat: np.ndarray, rest: np.ndarray | None = None):
     """Tangent of the interval time dt(b_i, b_i+1) = 2 ds / (sqrt b_i + sqrt b_i+1) at b_hat:
     dt ~ dt0 + g_lo (b_i - b_hat_i) + g_hi (b_i+1 - b_hat_i+1), in s and s/(m^2/s^2).
 
     dt is convex in b, so the tangent lies below it: a rate bound |dx| <= r_max * tangent is
     a conservative convex restriction of |dx| <= r_max * dt, exact at b_hat.
+    rest: node indices where b = 0 is fixed (route.schedule.rest_nodes): dt is not smooth
+    there, so dt0 takes sqrt b = 0 exactly and the slope towards such a node is 0.
     """
     root = np.sqrt(np.maximum(b_hat, 1e-8))
     dt0 = interval_times(s, root)
     common = -dt0 / (root[:-1] + root[1:])
-    return dt0, common / (2 * root[:-1]), common / (2 * root[1:])
+    g_lo, g_hi = common / (2 * root[:-1]), common / (2 * root[1:])
+    if rest is not None and rest.size:
+        at_rest = root.copy()
+        at_rest[rest] = 0.0
+        dt0 = interval_times(s, at_rest)
+        g_lo[rest[rest < g_lo.size]] = 0.0
+        g_hi[rest[rest > 0] - 1] = 0.0
+    return dt0, g_lo, g_hi
 
 
 def heat_integral(torque: np.ndarray, dt: np.ndarray) -> float:

@@ -141,3 +141,15 @@ def _nearest(s_nodes: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Index of the nearest node to each q."""
     i = np.clip(np.searchsorted(s_nodes, q), 1, s_nodes.size - 1)
     return np.where(q - s_nodes[i - 1] <= s_nodes[i] - q, i - 1, i)
+
+
+def rest_nodes(grid, planner) -> np.ndarray:
+    """The nodes where b = 0: the hold-short stops, the first node from standstill (a start
+    state at rest) and the last with planner.end_speed = 0. There sqrt(b) = 0 is a constant,
+    not a cone at its tip (where a solver's feasibility tolerance leaves sqrt(b) ~ 1e-4 of
+    v_ref and the time epigraph inexact), and the tangents at b (power, interval time) are
+    replaced (cvxpy_backend.power_tangent, model.interval_time_tangent).
+    grid: a route.geometry.Grid, planner: params.Planner."""
+    first = [0] if planner.start_speed == 0 else []
+    last = [grid.n_points - 1] if planner.end_speed == 0 else []
+    return np.concatenate([first, grid.stops, last]).astype(int)

@@ -31,6 +31,7 @@ from ..route.operators import (
     interval_second_derivative_matrix,
     midpoints,
 )
+from ..route.schedule import rest_nodes
 
 VERBOSE = False
 # Clarabel's 1e-8 defaults sit at the edge of double precision for this problem: the
@@ -120,18 +121,6 @@ def power_tangent(b_hat: np.ndarray, wheel_factor: np.ndarray, params: Params,
     return top, k
 
 
-def rest_nodes(grid: Grid, params: Params) -> np.ndarray:
-    """The nodes where b = 0: the hold-short stops, the first node from standstill (a start
-    state at rest) and the last with planner.end_speed = 0. There sqrt(b) = 0 is a constant,
-    not a cone at its tip (where a solver's feasibility tolerance leaves sqrt(b) ~ 1e-4 of
-    v_ref and the time epigraph inexact), and the tangents at b (power, interval time) are
-    replaced (power_tangent, plan.limit_rows)."""
-    pl = params.planner
-    first = [0] if pl.start_speed == 0 else []
-    last = [grid.n_points - 1] if pl.end_speed == 0 else []
-    return np.concatenate([first, grid.stops, last]).astype(int)
-
-
 def deadline_rows(grid: Grid, v_ref: float) -> tuple[sp.csr_matrix, np.ndarray]:
     """The deadlines as rows L d <= r on the inverse interval speeds d (eq. 30's epigraph):
     per deadline node k, (time to k + the dwell of the stops before k) / T_k <= 1, with the
@@ -181,7 +170,7 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     c = cp.Variable(n, name="sqrt_b")  # c <= sqrt(b) / v_ref
     d = cp.Variable(m, name="inv_speed")  # d >= v_ref / (sqrt b_i + sqrt b_i+1)
     b = b_ref * bt
-    rest = rest_nodes(grid, params)
+    rest = rest_nodes(grid, params.planner)
     moving = np.setdiff1d(np.arange(n), rest)  # the nodes where the aircraft moves
     # eq. (18) per interval, exactly: constant a over the interval, b_mid the ends' mean
     a = cp.multiply(b_ref / (2 * ds), bt[1:] - bt[:-1])
