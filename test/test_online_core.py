@@ -68,15 +68,43 @@ def test_deadline_binds_on_a_fuel_optimal_plan(unconstrained, deadline_plan):
     assert doc["summary"]["deadline_slack_s"] == slack
 
 
-def test_loose_deadline_changes_nothing_but_reports_its_slack(unconstrained):
+def test_spare_time_before_the_slot_saves_drive_fuel(unconstrained):
+    """A slot 60 s after the fuel-optimal arrival: the APU runs until the slot either way, so
+    the plan spends the spare time saving drive fuel and arrives on the slot."""
     fuel_opt, _ = unconstrained
     due = fuel_opt.t[-1] + 60.0
     plan = plan_route(ROUTE, Params(), arrive_by=due)
-    assert plan.t[-1] == pytest.approx(fuel_opt.t[-1], rel=1e-4)
-    assert plan.summary["deadline_slack_s"][0] == pytest.approx(60.0, abs=0.05)
-    # arriving early and waiting at the APU's idle flow is what the summary says it costs
+    assert plan.t[-1] == pytest.approx(due, abs=1e-2)
+    assert plan.summary["deadline_slack_s"][0] == pytest.approx(0.0, abs=1e-2)
+    assert plan.summary["fuel_drive_kg"] < 0.97 * fuel_opt.summary["fuel_drive_kg"]
+    # cheaper than arriving at the fuel-optimal time and idling 60 s at the holding point
+    idle = Params().apu.idle_fuel_flow
+    assert plan.summary["fuel_kg"] < fuel_opt.summary["fuel_kg"] + idle * 60.0
     assert plan.summary["idle_fuel_waiting_kg"] == pytest.approx(
-        Params().apu.idle_fuel_flow * plan.summary["deadline_slack_s"][0])
+        idle * plan.summary["deadline_slack_s"][0])
+
+
+@pytest.mark.parametrize("where", ["vertex", "time-optimal"])
+def test_loose_deadline_elsewhere_changes_nothing_but_reports_its_slack(unconstrained, where):
+    """A loose deadline at an inner vertex (no slot at the end to idle for), or on a
+    time-optimal plan, leaves the plan as it was."""
+    fuel_opt, time_opt = unconstrained
+    if where == "vertex":
+        base, arrive = fuel_opt, np.array([np.nan, np.nan, 1e3, np.nan, np.nan])
+        plan = plan_route(RouteInput(X, Y, "corners", arrive_by=arrive), Params())
+        (k,) = plan.grid.deadline_nodes
+        assert 600 < plan.grid.s[k] < 700  # the third vertex, inside the corner's fillet
+        early = 1e3 - plan.t[k]
+    else:
+        base = time_opt
+        plan = plan_route(ROUTE, Params().replace("planner", epsilon=1.0),
+                          arrive_by=time_opt.t[-1] + 60.0)
+        early = time_opt.t[-1] + 60.0 - plan.t[-1]
+    assert plan.t[-1] == pytest.approx(base.t[-1], rel=1e-4)
+    assert plan.summary["fuel_drive_kg"] == pytest.approx(base.summary["fuel_drive_kg"],
+                                                          rel=1e-3)
+    assert plan.summary["deadline_slack_s"][0] == pytest.approx(early, abs=1e-6)
+    assert early > 50.0
 
 
 def test_impossible_deadline_exits_3_with_the_earliest_arrival(unconstrained, tmp_path,

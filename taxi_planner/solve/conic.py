@@ -42,6 +42,7 @@ from .cvxpy_backend import (
     LimitRows,
     Solution,
     deadline_rows,
+    idle_time_to_slot,
     power_tangent,
     rest_nodes,
 )
@@ -345,7 +346,10 @@ def build(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
         rows, bound = deadline_rows(grid, v_ref)
         late = slack("deadline", bound.size)
         cones.nonneg(bound + late - rows @ d)
-    fuel = apu.idle_fuel_flow * travel_time + drive_fuel  # eq. (32)
+        idle_time = idle_time_to_slot(grid, travel_time, late[bound.size - 1:])
+    else:
+        idle_time = travel_time
+    fuel = apu.idle_fuel_flow * idle_time + drive_fuel  # eq. (32), idling to the slot
     objective = epsilon * travel_time + (1 - epsilon) * fuel  # eq. (33)
     # objective scale: the cost of a plan at v_ref
     t_nominal = float((grid.s[-1] - grid.s[0]) / v_ref)

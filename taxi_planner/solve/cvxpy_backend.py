@@ -132,6 +132,17 @@ def deadline_rows(grid: Grid, v_ref: float) -> tuple[sp.csr_matrix, np.ndarray]:
     return rows, 1.0 - grid.waited()[nodes] / due
 
 
+def idle_time_to_slot(grid: Grid, travel_time, late_last):
+    """The APU's running time in s that eq. (32) charges idle fuel for. With a deadline at
+    the end (a take-off slot) the APU runs until the slot whether the aircraft waits at the
+    holding point or not: max(T, T_end), which is T_end (1 + late) at the optimum, late being
+    the end row's deadline slack (minimised, and >= T / T_end - 1 by deadline_rows). Without
+    one, the travel time T. Either expression may be affine in cvxpy's or conic's terms."""
+    if grid.deadline_nodes[-1] != grid.n_points - 1:
+        return travel_time
+    return (late_last + 1.0) * float(grid.deadline[-1])
+
+
 def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
           heat_limit: float | None, tangent_at: np.ndarray | None = None,
           elastic: float | None = None, beta_hat: np.ndarray | None = None,
@@ -309,7 +320,10 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
         rows, bound = deadline_rows(grid, v_ref)
         late = cp.Variable(bound.size, nonneg=True, name="slack_deadline")
         cons.append(rows @ d <= bound + late)
-    fuel = apu.idle_fuel_flow * travel_time + drive_fuel  # eq. (32)
+        idle_time = idle_time_to_slot(grid, travel_time, late[-1])
+    else:
+        idle_time = travel_time
+    fuel = apu.idle_fuel_flow * idle_time + drive_fuel  # eq. (32), idling to the slot
     objective = epsilon * travel_time + (1 - epsilon) * fuel  # eq. (33)
     # objective scale: the cost of a plan at v_ref
     t_nominal = float((grid.s[-1] - grid.s[0]) / v_ref)
