@@ -31,15 +31,40 @@ STATUS_NAME = "taxi_planner: plan"
 CORNER_CURVATURE = 1e-3  # 1/m: grid points curving more than this belong to a corner marker
 
 
-def path_to_route(msg: Path, frame_id: str) -> RouteInput:
-    """Route vertices from a nav_msgs/Path; InputError for a wrong frame or no poses."""
+def path_to_route(msg: Path, frame_id: str) -> tuple[RouteInput, np.ndarray]:
+    """Route vertices from a nav_msgs/Path, and the deadline of each vertex (ROS time in ns,
+    0 = none). InputError for a wrong frame, no poses or a negative dwell.
+
+    A pose stamp that is neither zero nor the Path header's stamp (the usual copy of the
+    header) is a deadline at that pose. Two consecutive poses at the same position are a
+    hold-short stop: one vertex, whose dwell is the difference of their stamps (s); their
+    stamps are not deadlines.
+    """
     if msg.header.frame_id != frame_id:
         raise InputError(f"route: frame_id '{msg.header.frame_id}' is not the configured "
                          f"'{frame_id}'")
     if not msg.poses:
         raise InputError("route: the Path has no poses")
     xy = np.array([(p.pose.position.x, p.pose.position.y) for p in msg.poses], dtype=float)
-    return RouteInput(xy[:, 0], xy[:, 1], "route")
+    stamp = np.array([to_nanoseconds(p.header.stamp) for p in msg.poses], dtype=np.int64)
+    header = to_nanoseconds(msg.header.stamp)
+    repeat = np.flatnonzero(np.all(xy[1:] == xy[:-1], axis=1)) + 1  # pose i repeats i - 1
+    dwell = np.zeros(len(msg.poses))
+    dwell[repeat - 1] = (stamp[repeat] - stamp[repeat - 1]) / 1e9
+    if np.any(dwell < 0):
+        k = int(np.flatnonzero(dwell < 0)[0])
+        raise InputError(f"route: pose {k + 1}: dwell {dwell[k]:.3f} s is negative (its stamp "
+                         f"is before pose {k}'s at the same position)")
+    deadline = np.where((stamp != 0) & (stamp != header), stamp, 0)
+    deadline[repeat] = 0
+    deadline[repeat - 1] = 0
+    keep = np.setdiff1d(np.arange(len(msg.poses)), repeat)
+    # a run of repeats adds up into its first pose
+    dwell = np.add.reduceat(dwell, keep) if keep.size else dwell
+    has_stop = bool(np.any(dwell > 0))
+    route = RouteInput(xy[keep, 0], xy[keep, 1], "route",
+                       dwell=dwell if has_stop else None)
+    return route, deadline[keep]
 
 
 def route_to_path(route: RouteInput, frame_id: str, stamp) -> Path:

@@ -3,10 +3,10 @@
 `SolveProcess` runs `python -m taxi_planner.ros.solve_worker` in its own session (so a
 terminal's Ctrl-C reaches only the node, which then stops it). The child lowers its priority,
 imports the core, then waits for one job: a line on stdin naming a pickle of (RouteInput,
-Params). It writes the outcome, ("ok", Plan) or ("error", kind, message), to the job file +
-".out" and exits. A new route, a parameter change or shutdown kills it (SIGKILL): nothing in
-the node waits on a solve. A spare child is kept started, so the import time (about 1.5 s) is
-not latency.
+Params, plan_route's keyword arguments: start, arrive_by, warm). It writes the outcome,
+("ok", Plan) or ("error", kind, message), to the job file + ".out" and exits. A new
+route, a parameter change or shutdown kills it (SIGKILL): nothing in the node waits on a
+solve. A spare child is kept started, so the import time (about 1.5 s) is not latency.
 """
 
 from __future__ import annotations
@@ -47,13 +47,13 @@ class SolveProcess:
     def busy(self) -> bool:
         return self._busy is not None
 
-    def start(self, route, params) -> None:
-        """Start planning (route, params); cancels a running solve."""
+    def start(self, route, params, **options) -> None:
+        """Start planning plan_route(route, params, **options); cancels a running solve."""
         self.cancel()
         self._count += 1
         job = Path(self._dir.name) / f"job{self._count}.pickle"
         with open(job, "wb") as fh:
-            pickle.dump((route, params), fh)
+            pickle.dump((route, params, options), fh)
         if self._spare is None or self._spare.poll() is not None:
             self._spawn_spare()
         self._busy, self._job, self._spare = self._spare, job, None
@@ -110,9 +110,9 @@ def _run_job(job: str) -> tuple:
     from ..plan import plan_route
 
     with open(job, "rb") as fh:
-        route, params = pickle.load(fh)
+        route, params, options = pickle.load(fh)
     try:
-        return ("ok", plan_route(route, params))
+        return ("ok", plan_route(route, params, **options))
     except USER_ERRORS as exc:
         return ("error", STATUS_OF_KIND[exc.kind], str(exc))
     except Exception as exc:  # noqa: BLE001 - the node reports it and carries on

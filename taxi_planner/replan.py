@@ -1,0 +1,106 @@
+"""When and from where to replan a route that is being driven (issue 10; no rclpy).
+
+The planner node measures the aircraft (odometry: x, y, speed) against the plan it serves,
+whose time 0 is its start stamp. A replan is due when the aircraft is more than
+`distance_m` along-track from where the plan puts it, or, with deadlines, when the arrival
+it predicts (the plan's, delayed by how far the aircraft lags the plan in time) misses the
+last deadline by more than `time_s`. The replan starts from the measured state projected
+onto the route.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .plan import Plan
+from .route.schedule import StartState
+
+MOVING = 0.5  # m/s: below this the start acceleration is left free (from rest, or nearly)
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """Replan when the aircraft is more than distance_m (m) along-track from the plan, or the
+    predicted arrival misses the last deadline by more than time_s (s)."""
+
+    time_s: float = 2.0
+    distance_m: float = 5.0
+
+
+def along_track(plan: Plan, x: float, y: float) -> float:
+    """Arc length s in m of the point of the plan's path nearest to (x, y) in m: the
+    polyline through the grid nodes, each segment projected onto exactly."""
+    g = plan.grid
+    px, py = g.x[:-1], g.y[:-1]
+    dx, dy = np.diff(g.x), np.diff(g.y)
+    length2 = np.maximum(dx * dx + dy * dy, 1e-12)
+    u = np.clip(((x - px) * dx + (y - py) * dy) / length2, 0.0, 1.0)
+    d2 = (px + u * dx - x) ** 2 + (py + u * dy - y) ** 2
+    k = int(np.argmin(d2))
+    return float(g.s[k] + u[k] * (g.s[k + 1] - g.s[k]))
+
+
+def planned_s(plan: Plan, t: float) -> float:
+    """Where the plan puts the aircraft (s in m) at t s after its start: constant
+    acceleration over each interval, standing still through the dwell of each stop."""
+    k, tau = _interval_at(plan, t)
+    g = plan.grid
+    return float(min(g.s[k] + plan.v[k] * tau + 0.5 * plan.a[k] * tau * tau, g.s[k + 1]))
+
+
+def _interval_at(plan: Plan, t: float) -> tuple[int, float]:
+    """(k, tau): at t (s after the plan's start) the aircraft is tau s into interval k, or
+    standing at its end node (a stop, or the route's end) with tau its duration."""
+    dep = plan.departures()
+    k = int(np.clip(np.searchsorted(dep, t, side="right") - 1, 0, plan.grid.n_points - 2))
+    return k, float(np.clip(t - dep[k], 0.0, plan.t[k + 1] - dep[k]))
+
+
+def planned_time(plan: Plan, s: float) -> float:
+    """When the plan reaches s (m), in s after its start (the arrival at the node interval's
+    end is interpolated in time; leaving a stop counts from its departure)."""
+    g = plan.grid
+    s = float(np.clip(s, g.s[0], g.s[-1]))
+    k = int(np.clip(np.searchsorted(g.s, s, side="right") - 1, 0, g.n_points - 2))
+    ds = s - g.s[k]
+    v0, a = plan.v[k], plan.a[k]
+    if abs(a) > 1e-9:
+        tau = (np.sqrt(max(v0 * v0 + 2 * a * ds, 0.0)) - v0) / a
+    else:
+        tau = ds / max(v0, 1e-9)
+    tau = min(max(float(tau), 0.0), plan.t[k + 1] - plan.departures()[k])
+    return float(plan.departures()[k] + tau)
+
+
+def replan_reason(plan: Plan, t: float, s: float, tol: Tolerances,
+                  deadline: float | None = None) -> str | None:
+    """Why the plan no longer serves an aircraft at s (m) at t (s after the plan's start),
+    or None. deadline: the last deadline, in s after the plan's start, if any."""
+    off = s - planned_s(plan, t)
+    if abs(off) > tol.distance_m:
+        side = "behind" if off < 0 else "ahead of"
+        return f"position {abs(off):.1f} m {side} the plan at s = {s:,.1f} m"
+    if deadline is not None:
+        lag = t - planned_time(plan, s)  # s the aircraft runs behind the plan
+        miss = plan.departures()[-1] + lag - deadline
+        if abs(miss) > tol.time_s:
+            word = "late" if miss > 0 else "early"
+            return f"predicted arrival {abs(miss):.1f} s {word} for the deadline"
+    return None
+
+
+def start_state(plan: Plan, t: float, s: float, speed: float) -> StartState:
+    """The state to replan from: the measured s (m, on the route) and speed (m/s), and, when
+    moving, the acceleration the served plan has at t (s after its start), so that the
+    jerk limit holds across the switch."""
+    if speed < MOVING:
+        return StartState(s=s, speed=max(speed, 0.0), acceleration=None)
+    return StartState(s=s, speed=speed, acceleration=float(plan.a[_interval_at(plan, t)[0]]))
+
+
+def planned_speed(plan: Plan, t: float) -> float:
+    """The plan's speed in m/s at t s after its start (0 through a stop's dwell)."""
+    k, tau = _interval_at(plan, t)
+    return float(max(plan.v[k] + plan.a[k] * tau, 0.0))
