@@ -1,0 +1,138 @@
+"""taxi_planner.replan (when and from where the node replans) and the route Path's deadlines
+and stops (ros.convert.path_to_route), without DDS."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
+
+from taxi_planner.errors import InputError
+from taxi_planner.params import Params
+from taxi_planner.plan import plan_route
+from taxi_planner.replan import (
+    Tolerances,
+    along_track,
+    planned_s,
+    planned_speed,
+    planned_time,
+    replan_reason,
+    start_state,
+)
+from taxi_planner.ros.convert import path_to_route
+from taxi_planner.route.load import RouteInput
+
+X = np.array([0.0, 400.0, 400.0, 700.0])
+Y = np.array([0.0, 0.0, 300.0, 300.0])
+
+
+@pytest.fixture(scope="module")
+def plan():
+    return plan_route(RouteInput(X, Y, "corners"), Params())
+
+
+@pytest.fixture(scope="module")
+def stop_plan():
+    return plan_route(RouteInput(X, Y, "corners", dwell=np.array([0.0, 30.0, 0.0, 0.0])),
+                      Params())
+
+
+def test_along_track_projects_onto_the_grid(plan):
+    g = plan.grid
+    k = np.arange(0, g.n_points, 7)
+    assert [along_track(plan, x, y) for x, y in zip(g.x[k], g.y[k])] == pytest.approx(
+        g.s[k], abs=1e-9)
+    # 3 m to the left of a straight's node: the same s
+    j = int(np.searchsorted(g.s, 150.0))
+    side = (g.x[j] - 3 * np.sin(g.heading[j]), g.y[j] + 3 * np.cos(g.heading[j]))
+    assert along_track(plan, *side) == pytest.approx(g.s[j], abs=1e-6)
+
+
+def test_planned_s_time_and_speed_agree_with_the_plan(plan):
+    g = plan.grid
+    k = np.arange(1, g.n_points - 1, 5)
+    assert [planned_s(plan, t) for t in plan.t[k]] == pytest.approx(g.s[k], abs=1e-6)
+    assert [planned_time(plan, s) for s in g.s[k]] == pytest.approx(plan.t[k], abs=1e-6)
+    assert [planned_speed(plan, t) for t in plan.t[k]] == pytest.approx(plan.v[k], abs=1e-6)
+    # between nodes: constant acceleration, s and t inverse to each other
+    t_mid = 0.5 * (plan.t[k] + plan.t[k + 1])
+    s_mid = np.array([planned_s(plan, t) for t in t_mid])
+    assert np.all((s_mid > g.s[k]) & (s_mid < g.s[k + 1]))
+    assert [planned_time(plan, s) for s in s_mid] == pytest.approx(t_mid, abs=1e-6)
+    assert planned_s(plan, -1.0) == g.s[0] and planned_s(plan, 1e6) == g.s[-1]
+
+
+def test_a_stop_holds_the_plan_still_for_its_dwell(stop_plan):
+    (k,) = stop_plan.grid.stops
+    t_in, t_out = stop_plan.t[k], stop_plan.departures()[k]
+    assert t_out - t_in == pytest.approx(30.0)
+    for t in np.linspace(t_in, t_out, 5):
+        assert planned_s(stop_plan, t) == pytest.approx(stop_plan.grid.s[k], abs=1e-9)
+        assert planned_speed(stop_plan, t) == pytest.approx(0.0, abs=1e-9)
+    assert planned_s(stop_plan, t_out + 5.0) > stop_plan.grid.s[k] + 1.0
+
+
+def test_replan_reasons(plan):
+    tol = Tolerances(time_s=2.0, distance_m=5.0)
+    t = float(plan.t[plan.grid.n_points // 2])
+    s = planned_s(plan, t)
+    assert replan_reason(plan, t, s, tol) is None
+    assert replan_reason(plan, t, s - 4.0, tol) is None
+    assert "6.0 m behind" in replan_reason(plan, t, s - 6.0, tol)
+    assert "6.0 m ahead of" in replan_reason(plan, t, s + 6.0, tol)
+    end = float(plan.t[-1])
+    assert replan_reason(plan, t, s, tol, deadline=end) is None
+    # 4 m behind (within the distance), which at this speed is about 0.4 s late: a deadline
+    # 1.5 s before the plan's arrival is missed by about 1.9 s (not yet), 3 s by 3.4 s
+    lag = t - planned_time(plan, s - 4.0)
+    assert 0.2 < lag < 2.0
+    assert replan_reason(plan, t, s - 4.0, tol, deadline=end + lag - 1.9) is None
+    assert "late" in replan_reason(plan, t, s - 4.0, tol, deadline=end + lag - 2.1)
+    assert "early" in replan_reason(plan, t, s, tol, deadline=end + 2.1)
+
+
+def test_start_state_from_the_measurement(plan):
+    k = plan.grid.n_points // 3
+    moving = start_state(plan, float(plan.t[k]) + 1e-6, 123.0, 4.0)
+    assert (moving.s, moving.speed) == (123.0, 4.0)
+    assert moving.acceleration == pytest.approx(plan.a[k])
+    rest = start_state(plan, float(plan.t[k]), 123.0, 0.1)
+    assert rest.acceleration is None and rest.speed == 0.1
+
+
+def _path(points, stamps, header_stamp=Time(sec=100)) -> Path:
+    msg = Path()
+    msg.header.frame_id, msg.header.stamp = "map", header_stamp
+    for (x, y), stamp in zip(points, stamps):
+        pose = PoseStamped()
+        pose.header.frame_id, pose.header.stamp = "map", stamp
+        pose.pose.position.x, pose.pose.position.y = float(x), float(y)
+        msg.poses.append(pose)
+    return msg
+
+
+def test_path_stamps_are_deadlines_and_repeated_poses_stops():
+    head = Time(sec=100)
+    points = [(0, 0), (400, 0), (400, 0), (400, 300), (700, 300)]
+    stamps = [head, Time(sec=200), Time(sec=230, nanosec=500_000_000), Time(), Time(sec=700)]
+    route, deadline = path_to_route(_path(points, stamps), "map")
+    assert route.x.tolist() == [0, 400, 400, 700] and route.y.tolist() == [0, 0, 300, 300]
+    assert route.dwell.tolist() == [0.0, 30.5, 0.0, 0.0]
+    # the header's own stamp on a pose is no deadline, nor are a stop's stamps
+    assert deadline.tolist() == [0, 0, 0, 700_000_000_000]
+
+
+def test_path_without_stamps_has_no_deadlines_or_stops():
+    head = Time(sec=100)
+    route, deadline = path_to_route(_path([(0, 0), (10, 0), (10, 0), (20, 0)], [head] * 4),
+                                    "map")
+    assert route.dwell is None and route.x.tolist() == [0, 10, 20]
+    assert not deadline.any()
+
+
+def test_negative_dwell_is_refused_with_its_pose():
+    stamps = [Time(), Time(sec=50), Time(sec=40), Time()]
+    with pytest.raises(InputError, match=r"pose 2: dwell -10.000 s is negative"):
+        path_to_route(_path([(0, 0), (10, 0), (10, 0), (20, 0)], stamps), "map")
