@@ -44,6 +44,7 @@ from ..replan import (
     replan_reason,
     start_state,
 )
+from ..route.schedule import StartState
 from .convert import (
     LATCHED,
     STATUS_NAME,
@@ -72,7 +73,7 @@ REPLANNING = ("replan_period", "replan_time_tolerance", "replan_distance_toleran
 # own) neither triggers nor seeds a replan
 ODOM_FRESH = 2.0
 END_MARGIN = 2.0  # m before the route's end: no replan that close
-ROUTE_INPUT = ("frame_id",)  # changing these re-reads the route
+ROUTE_INPUT = ("frame_id", "start_s")  # changing these re-reads the route
 LEVEL = {"planning": DiagnosticStatus.OK, "planned": DiagnosticStatus.OK,
          "replanning": DiagnosticStatus.OK, "replanned": DiagnosticStatus.OK,
          "superseded": DiagnosticStatus.WARN, "inactive": DiagnosticStatus.WARN}
@@ -93,6 +94,9 @@ class PlannerNode(LifecycleNode):
             read_only=True))
         self.declare_parameter("autostart", True, ParameterDescriptor(
             description="configure and activate at start-up", read_only=True))
+        self.declare_parameter("start_s", 0.0, ParameterDescriptor(
+            description="plan each route from this arc length [m] (at planner.start_speed)",
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1e6)]))
         self.declare_parameter("replan_period", 1.0, ParameterDescriptor(
             description="how often the odometry is checked against the plan [s]; 0 = never "
             "replan", floating_point_range=[FloatingPointRange(from_value=0.0, to_value=60.0)]))
@@ -310,7 +314,9 @@ class PlannerNode(LifecycleNode):
             return
         route = dataclasses.replace(self._route_input, arrive_by=arrive)
         self._job = {"kind": "planned", "start_ns": start_ns}
-        self._solver.start(route, self._params)
+        start_s = self.get_parameter("start_s").value
+        self._solver.start(route, self._params,
+                           start=StartState(s=start_s) if start_s > 0 else None)
         self._publish_status(header, "planning", "planning")
         self.get_logger().info(f"planning the route stamped {stamp_text(header.stamp)} "
                                f"({len(self._route.poses)} poses)")
