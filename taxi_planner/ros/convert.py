@@ -59,8 +59,9 @@ def path_to_route(msg: Path, frame_id: str) -> tuple[RouteInput, np.ndarray]:
     deadline[repeat] = 0
     deadline[repeat - 1] = 0
     keep = np.setdiff1d(np.arange(len(msg.poses)), repeat)
-    # a run of repeats adds up into its first pose
-    dwell = np.add.reduceat(dwell, keep) if keep.size else dwell
+    if keep.size < 2:  # one position only: the core says why that is no route
+        return RouteInput(xy[:, 0], xy[:, 1], "route"), np.zeros(len(msg.poses), np.int64)
+    dwell = np.add.reduceat(dwell, keep)  # a run of repeats adds up into its first pose
     has_stop = bool(np.any(dwell > 0))
     route = RouteInput(xy[keep, 0], xy[keep, 1], "route",
                        dwell=dwell if has_stop else None)
