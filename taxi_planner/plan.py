@@ -36,6 +36,7 @@ from .solve.diagnose import (
     diagnose_slack,
     diagnose_solver_error,
 )
+from .warm import ReversalRows, ReversalRowsS, Seed, rows_at_s, seed_from_plan
 
 REL_TOL = 1e-4  # recomputed time / fuel / heat vs the solver's epigraph values
 BOUND_TOL = 1e-5  # relative slack allowed on bounds
@@ -92,6 +93,9 @@ class Plan:
     slip: model.Sideslip  # beta, beta', beta'' per interval that the efforts were solved for
     summary: dict = field(default_factory=dict)
     start: StartState | None = None  # where the plan starts, if not from s = 0 at start_speed
+    # the sequential loop's rows against reversals, (node s in m, direction) per signal
+    # (F_yf, T_r - T_l), for a warm start from this plan (warm.seed_from_plan)
+    reversal_rows: ReversalRowsS = field(default_factory=lambda: (set(), set()))
 
     def held(self, key: str) -> np.ndarray:
         """An interval quantity (a, torque_left, ...) with one entry per interval."""
@@ -122,11 +126,45 @@ class Plan:
 
 
 def plan_on_grid(grid: Grid, params: Params, started: float | None = None,
-                 start_acceleration: float | None = None) -> Plan:
+                 start_acceleration: float | None = None, warm: Plan | None = None) -> Plan:
     """Solve, verify and post-process on a prepared grid; start_acceleration (m/s^2): the
-    start state's, held within the jerk limit on the first interval (LimitRows)."""
+    start state's, held within the jerk limit on the first interval (LimitRows).
+
+    warm: a previous plan of the same route (any params) to seed the sequential loop with
+    (warm.seed_from_plan). Its answer is accepted only if the loop settled with zero slack
+    and the plan passes verify; otherwise the loop runs again from the cold first guess,
+    whose answer is judged (and diagnosed) as without a seed. summary["warm_start"] says
+    which plan this is, summary["warm_start_fallback"] why a seed was not used.
+    """
     started = time.perf_counter() if started is None else started
-    sol, slip, effort, info = solve_sequential(grid, params, start_acceleration)
+    plan, spent, fallback = None, (0.0, 0.0), None
+    if warm is not None:
+        if _sequential(params):
+            plan, sol, info, fallback = _warm_plan(grid, params, start_acceleration, warm)
+            if plan is None:  # the warm attempt's solves count too
+                spent = (sol.solve_time, sol.setup_time)
+        else:
+            fallback = "one convex solve: nothing to warm-start"
+    if plan is None:
+        sol, slip, effort, info = solve_sequential(grid, params, start_acceleration)
+        plan = _accept(grid, params, start_acceleration, sol, slip, effort)
+    plan.reversal_rows = rows_at_s(info.pop("reversal_rows"), grid.s)
+    info.pop("settled")
+    plan.summary.update(info)
+    plan.summary["warm_start"] = fallback is None and warm is not None
+    if fallback is not None:
+        plan.summary["warm_start_fallback"] = fallback
+    plan.summary["solver_status"] = sol.status  # of the last solve: optimal or optimal_inaccurate
+    plan.summary["solve_time_s"] = sol.solve_time + spent[0]  # the convex solver's, all solves
+    plan.summary["build_time_s"] = sol.setup_time + spent[1]  # building the conic problems
+    plan.summary["wall_time_s"] = time.perf_counter() - started
+    return plan
+
+
+def _accept(grid: Grid, params: Params, start_acceleration: float | None, sol,
+            slip: model.Sideslip, effort) -> Plan:
+    """The verified plan of the sequential loop's answer, or the error that says why there
+    is none (with a diagnosis where the problem is infeasible)."""
     late = sol.status in SOLVED and grid.deadline is not None and float(
         sol.limit_slack["deadline"].max(initial=0.0)) > SLACK_TOL
     if grid.deadline is not None and (late or sol.status in ("infeasible",
@@ -147,12 +185,26 @@ def plan_on_grid(grid: Grid, params: Params, started: float | None = None,
         raise VerificationError(f"solver stopped with status {sol.status}; no plan published")
     plan = _post_process(grid, params, slip, sol)
     verify(plan, sol, start_acceleration)
-    plan.summary.update(info)
-    plan.summary["solver_status"] = sol.status  # of the last solve: optimal or optimal_inaccurate
-    plan.summary["solve_time_s"] = sol.solve_time  # the convex solver's own, all solves
-    plan.summary["build_time_s"] = sol.setup_time  # building the conic problems, all solves
-    plan.summary["wall_time_s"] = time.perf_counter() - started
     return plan
+
+
+def _warm_plan(grid: Grid, params: Params, start_acceleration: float | None, warm: Plan):
+    """The sequential loop seeded with the plan `warm`: (plan, solution, info, None) if it
+    settled (zero slack, eqs. (23)-(25) and every limit exact) and passed verify, else
+    (None, solution, info, why). No diagnosis here: a cold start follows and gives it."""
+    sol, slip, _, info = solve_sequential(grid, params, start_acceleration,
+                                          seed_from_plan(warm, grid))
+    n = info["iterations"]
+    if sol.status not in SOLVED:
+        return None, sol, info, f"solver status {sol.status} after {n} warm solves"
+    if not info["settled"]:
+        return None, sol, info, f"the warm-started loop did not settle in {n} solves"
+    plan = _post_process(grid, params, slip, sol)
+    try:
+        verify(plan, sol, start_acceleration)
+    except VerificationError as err:
+        return None, sol, info, f"{err} (after {n} warm solves)"
+    return plan, sol, info, None
 
 
 def _deadline_diagnosis(grid: Grid, params: Params, start_acceleration: float | None) -> str:
@@ -171,7 +223,29 @@ def stop_speeds(grid: Grid, b: np.ndarray) -> np.ndarray:
     return b
 
 
-def solve_sequential(grid: Grid, params: Params, start_acceleration: float | None = None):
+def _sequential(params: Params) -> bool:
+    """True where planning takes the sequential loop, not the paper's one convex solve."""
+    pl = params.planner
+    return pl.cornering_model == "sideslip" or pl.power_model == "exact" or _has_limits(params)
+
+
+def _near_thermal_limit(hottest: float, params: Params) -> bool:
+    """The temperature rows are needed: the hottest motor (degC) within THERMAL_MARGIN."""
+    mo = params.motor
+    return params.planner.thermal_limit == "temperature" and hottest > (
+        mo.temperature_max - THERMAL_MARGIN * (mo.temperature_max - mo.ambient_temperature))
+
+
+def _seed_speeds(grid: Grid, params: Params, b: np.ndarray) -> np.ndarray:
+    """A seed's b (m^2/s^2) within the grid's speed limits (34) and boundary conditions:
+    the start and end speeds at the ends, 0 at the stops (stop_speeds)."""
+    b = np.clip(b, 0.0, grid.speed_limit**2)
+    b[0], b[-1] = params.planner.start_speed**2, params.planner.end_speed**2
+    return stop_speeds(grid, b)
+
+
+def solve_sequential(grid: Grid, params: Params, start_acceleration: float | None = None,
+                     seed: Seed | None = None):
     """Solve with the configured power, cornering and flyability models.
 
     Returns (solution, sideslip, effort map, info). One solve for the paper's model with the
@@ -197,7 +271,13 @@ def solve_sequential(grid: Grid, params: Params, start_acceleration: float | Non
     there is no reversal,
     (sideslip) eqs. (23)-(25) hold with the exact model to RESIDUAL_TOL and every limit holds
     when recomputed exactly (exact_limits); info reports the iterations and the last changes
-    of the objective and of beta.
+    of the objective and of beta, whether it settled (info["settled"]: stopped by the
+    test above) and its reversal rows (info["reversal_rows"], warm.ReversalRows).
+
+    seed (warm.Seed, a previous plan's): the first linearisation point instead of the cold
+    first guess: its b within the grid's limits and boundary speeds (_seed_speeds), the
+    accelerations of that b by eq. (18), its beta, nose force, temperature rows and reversal
+    rows; the power tangents (12) at b from the first solve on.
     """
     pl = params.planner
     sideslip = pl.cornering_model == "sideslip"
@@ -205,24 +285,38 @@ def solve_sequential(grid: Grid, params: Params, start_acceleration: float | Non
     elastic = ELASTIC_WEIGHT if sideslip else None
     m = grid.n_points - 1
     kappa, kappa_rate = model.interval_curvature(grid.s, grid.curvature)
-    sequential = sideslip or exact or _has_limits(params)
+    sequential = _sequential(params)
+    seed = seed if sequential else None
     # the first linearisation point; the paper's one-shot model linearises nothing
-    b_lin = stop_speeds(grid, initial_speeds(grid, params) if sequential
-                        else grid.speed_limit**2)
-    if sideslip:  # the first design, at the nodes (trust region) and on the intervals
-        nodes, lin = sideslip_from_speeds(grid, b_lin, params)
-        beta_lin = nodes.beta
-    else:
-        beta_lin, lin = np.zeros(grid.n_points), model.Sideslip.zero(m)
-    slip = lin  # the sideslip the effort map is linearised at (lin) and of the solution
-    trust = BETA_TRUST
     b_hat, sol, solve_time, build_time = None, None, 0.0, 0.0
     a_hat = np.zeros(m)
     force_hat = None
     # the temperature rows enter once an iterate comes within THERMAL_MARGIN of the limit and
     # stay: an inactive constraint does not change a convex optimum, and it costs solve time
     thermal_on = False
-    reversal: tuple[set, set] = (set(), set())  # rows against reversals of F_yf, T_r - T_l
+    reversal: ReversalRows = (set(), set())  # rows against reversals of F_yf, T_r - T_l
+    if seed is None:
+        b_lin = stop_speeds(grid, initial_speeds(grid, params) if sequential
+                            else grid.speed_limit**2)
+    else:
+        b_lin = _seed_speeds(grid, params, seed.b)
+        a_hat = np.diff(b_lin) / (2 * grid.ds)  # eq. (18)
+        b_hat = np.maximum(b_lin, 1e-6)
+        b_hat[rest_nodes(grid, pl)] = 0.0
+        force_hat = seed.nose_force
+        thermal_on = _near_thermal_limit(seed.hottest, params)
+        reversal = (set(seed.reversal[0]), set(seed.reversal[1]))
+    if sideslip and seed is not None:
+        beta_lin = seed.beta
+        lin = interval_sideslip(grid.s, beta_lin)
+    elif sideslip:  # the first design, at the nodes (trust region) and on the intervals
+        nodes, lin = sideslip_from_speeds(grid, b_lin, params)
+        beta_lin = nodes.beta
+    else:
+        beta_lin, lin = np.zeros(grid.n_points), model.Sideslip.zero(m)
+    slip = lin  # the sideslip the effort map is linearised at (lin) and of the solution
+    trust = BETA_TRUST
+    settled = False
     info = {"iterations": 1, "objective_change": 0.0, "sideslip_change_rad": 0.0}
     for iteration in range(1, SEQ_MAX_ITER + 1):
         b_mid = midpoints(b_lin)
@@ -244,7 +338,8 @@ def solve_sequential(grid: Grid, params: Params, start_acceleration: float | Non
             trust *= 0.5  # a failed step: retry from the same point with a smaller step
             continue
         if new.status not in SOLVED:
-            return new, slip, effort, {**info, "iterations": iteration}
+            return new, slip, effort, {**info, "iterations": iteration, "settled": False,
+                                       "reversal_rows": reversal}
         change = np.inf if sol is None else abs(sol.objective - new.objective) / abs(
             new.objective)
         d_beta = 0.0
@@ -262,13 +357,11 @@ def solve_sequential(grid: Grid, params: Params, start_acceleration: float | Non
                       <= RESIDUAL_TOL["sideslip"])
         exact_q = exact_limits(grid, params, sol, slip)
         within = not limit_problems(exact_q, params)
-        mo = params.motor
-        thermal_on = thermal_on or (pl.thermal_limit == "temperature" and (
-            exact_q["temperature"].max() > mo.temperature_max - THERMAL_MARGIN * (
-                mo.temperature_max - mo.ambient_temperature)))
+        thermal_on = thermal_on or _near_thermal_limit(float(exact_q["temperature"].max()),
+                                                       params)
         zigzag = _add_reversal_rows(reversal, sol, params)
-        settled = no_slack and consistent and within and not zigzag
-        if settled and change <= SEQ_TOL:
+        settled = no_slack and consistent and within and not zigzag and change <= SEQ_TOL
+        if settled:
             break
         if (iteration >= STALL_AFTER and change <= SEQ_TOL and _limit_slack(sol) > SLACK_TOL
                 and (sol.slack is None or sol.slack.max() <= SLACK_TOL)):
@@ -284,7 +377,7 @@ def solve_sequential(grid: Grid, params: Params, start_acceleration: float | Non
             beta_lin = w * sol.beta + (1 - w) * beta_lin
             lin = slip if w == 1.0 else interval_sideslip(grid.s, beta_lin)
     return (dataclasses.replace(sol, solve_time=solve_time, setup_time=build_time), slip, effort,
-            info)
+            {**info, "settled": settled or not sequential, "reversal_rows": reversal})
 
 
 def _add_reversal_rows(rows: tuple[set, set], sol, params: Params) -> bool:
@@ -614,12 +707,14 @@ def blended_steering(knots: np.ndarray, angle: np.ndarray, t: np.ndarray):
 
 
 def plan_route(route: RouteInput, params: Params, start: StartState | None = None,
-               arrive_by: float | None = None) -> Plan:
+               arrive_by: float | None = None, warm: Plan | None = None) -> Plan:
     """Route vertices in, verified plan out (wall time counted from here).
 
     start: plan the rest of the route from this state (s in m of the route, as in a plan
     from its beginning; its speed replaces planner.start_speed). arrive_by: a deadline at the
     end, in s after the start (the route's own per-vertex deadlines and stops apply too).
+    warm: a previous plan of the same route (other params, start or deadlines allowed) to
+    warm-start the sequential loop from (plan_on_grid); a replan then takes a few solves.
     """
     started = time.perf_counter()
     if arrive_by is not None and not (np.isfinite(arrive_by) and arrive_by > 0):
@@ -632,7 +727,8 @@ def plan_route(route: RouteInput, params: Params, start: StartState | None = Non
     prepared = prepare_route(route, params.planner, start, arrive_by)
     prepare_time = time.perf_counter() - started
     plan = plan_on_grid(prepared.grid, params, started=started,
-                        start_acceleration=None if start is None else start.acceleration)
+                        start_acceleration=None if start is None else start.acceleration,
+                        warm=warm)
     plan.start = start
     if start is not None:
         plan.summary["start"] = {"s_m": float(prepared.grid.s[0]),
