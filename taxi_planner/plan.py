@@ -36,7 +36,7 @@ from .solve.diagnose import (
     diagnose_slack,
     diagnose_solver_error,
 )
-from .warm import ReversalRows, ReversalRowsS, Seed, rows_at_s, seed_from_plan
+from .warm import ReversalRows, ReversalRowsS, Seed, other_route, rows_at_s, seed_from_plan
 
 REL_TOL = 1e-4  # recomputed time / fuel / heat vs the solver's epigraph values
 BOUND_TOL = 1e-5  # relative slack allowed on bounds
@@ -137,14 +137,14 @@ def plan_on_grid(grid: Grid, params: Params, started: float | None = None,
     which plan this is, summary["warm_start_fallback"] why a seed was not used.
     """
     started = time.perf_counter() if started is None else started
-    plan, spent, fallback = None, (0.0, 0.0), None
-    if warm is not None:
-        if _sequential(params):
-            plan, sol, info, fallback = _warm_plan(grid, params, start_acceleration, warm)
-            if plan is None:  # the warm attempt's solves count too
-                spent = (sol.solve_time, sol.setup_time)
-        else:
-            fallback = "one convex solve: nothing to warm-start"
+    plan, spent = None, (0.0, 0.0)
+    fallback = None if warm is None else other_route(warm.grid, grid)
+    if warm is not None and fallback is None and not _sequential(params):
+        fallback = "one convex solve: nothing to warm-start"
+    if warm is not None and fallback is None:
+        plan, sol, info, fallback = _warm_plan(grid, params, start_acceleration, warm)
+        if plan is None:  # the warm attempt's solves count too
+            spent = (sol.solve_time, sol.setup_time)
     if plan is None:
         sol, slip, effort, info = solve_sequential(grid, params, start_acceleration)
         plan = _accept(grid, params, start_acceleration, sol, slip, effort)

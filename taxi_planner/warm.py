@@ -22,6 +22,9 @@ from .route.geometry import Grid
 from .route.operators import midpoints
 
 SAME_NODE = 1e-6  # m: a reversal row maps onto a new node this close to its old one
+# m: a previous plan is of the same route if its path is this close to the new grid's at the
+# same s (smoothing with other planner parameters moves it by less; another route by more)
+SAME_ROUTE = 1.0
 
 # per signal (F_yf, T_r - T_l): rows (step k, direction d), the step k = x_k+1 - x_k of the
 # interval values (flyability.reversal_rows); stored with a plan as (s of node k + 1 in m, d)
@@ -57,6 +60,21 @@ class Seed:
     nose_force: np.ndarray
     hottest: float
     reversal: ReversalRows
+
+
+def other_route(previous: Grid, grid: Grid) -> str | None:
+    """Why the plan on grid `previous` is not one of the route of `grid` (None if it is): it
+    must cover [grid.s[0], grid.s[-1]] and pass within SAME_ROUTE of every node there."""
+    if previous.s[0] > grid.s[0] + SAME_ROUTE or abs(previous.s[-1] - grid.s[-1]) > SAME_ROUTE:
+        return (f"the previous plan covers s = [{previous.s[0]:,.1f}, {previous.s[-1]:,.1f}] m, "
+                f"not [{grid.s[0]:,.1f}, {grid.s[-1]:,.1f}] m: not a plan of this route")
+    gap = np.hypot(np.interp(grid.s, previous.s, previous.x) - grid.x,
+                   np.interp(grid.s, previous.s, previous.y) - grid.y)
+    if gap.max() > SAME_ROUTE:
+        k = int(np.argmax(gap))
+        return (f"the previous plan's path is {gap[k]:,.1f} m off this route at s = "
+                f"{grid.s[k]:,.1f} m: not a plan of this route")
+    return None
 
 
 def seed_from_plan(previous: PreviousPlan, grid: Grid) -> Seed:
