@@ -121,6 +121,7 @@ class PlannerNode(LifecycleNode):
         self._temperature: dict[str, float] = {}  # degC per side, the latest measured
         self._last_check = -math.inf  # s (node clock) of the last replan check
         self._replans = 0
+        self._late: str | None = None  # why the route's deadlines can no longer be met
         self._since = 0.0  # time.monotonic() of the route or change being planned
         self._params: Params | None = None  # the parameters of the current route's plan
         self._plan: Plan | None = None
@@ -260,6 +261,7 @@ class PlannerNode(LifecycleNode):
             self._route = msg
             self._route_input, self._deadline_ns = path_to_route(
                 msg, self.get_parameter("frame_id").value)
+            self._late = None
             if self._replan_now("new deadlines"):
                 return
         self._route, self._since = msg, time.monotonic()
@@ -299,7 +301,7 @@ class PlannerNode(LifecycleNode):
         """Cancel any solve, clear the latched plan, check the route and start its solve."""
         header = self._route.header
         self._solver.cancel()
-        self._plan, self._params, self._job = None, self.params(), {}
+        self._plan, self._params, self._job, self._late = None, self.params(), {}, None
         self._clear_outputs(header)
         try:
             self._route_input, self._deadline_ns = path_to_route(
@@ -345,7 +347,7 @@ class PlannerNode(LifecycleNode):
         t, s, _, stamp = measured
         tol = Tolerances(self.get_parameter("replan_time_tolerance").value,
                          self.get_parameter("replan_distance_tolerance").value)
-        arrive = self._arrive_by(self._start_ns, drop_past=True)
+        arrive = None if self._late else self._arrive_by(self._start_ns, drop_past=True)
         last = None if arrive is None or np.all(np.isnan(arrive)) else float(
             arrive[np.flatnonzero(np.isfinite(arrive))[-1]])
         reason = replan_reason(self._plan, t, s, tol, last)
@@ -371,6 +373,8 @@ class PlannerNode(LifecycleNode):
             params = params.replace("motor", start_temperature=max(self._temperature.values()))
         start = start_state(self._plan, t, s, speed)
         arrive = self._arrive_by(stamp, drop_past=True)
+        if self._late is not None:  # the deadline is lost: arrive as early as possible
+            arrive, params = None, params.replace("planner", epsilon=1.0)
         route = dataclasses.replace(self._route_input, arrive_by=arrive)
         self._solver.start(route, params, start=start, warm=self._plan)
         self._params = self.params()
@@ -389,8 +393,14 @@ class PlannerNode(LifecycleNode):
         if outcome is None:
             return
         header, job = self._route.header, self._job
+        self._job = {}
         if outcome[0] == "error":
             self.get_logger().error(outcome[2])
+            if (job.get("kind") == "replanned" and outcome[1] == "infeasible"
+                    and self._late is None and np.any(self._deadline_ns)):
+                self._late = outcome[2]  # the deadline is lost: replan for the earliest arrival
+                if self._replan_now(job["reason"]):
+                    return
             if job.get("kind") == "replanned":  # the served plan stays: the aircraft drives it
                 self._publish_status(header, outcome[1], f"replan failed, the plan stays: "
                                      f"{outcome[2]}", DiagnosticStatus.ERROR)
@@ -403,19 +413,21 @@ class PlannerNode(LifecycleNode):
             self._latency_ms = (time.monotonic() - job["since"]) * 1e3
             old_t = (job["start_ns"] - job["served_ns"]) / 1e9
             jump = abs(float(self._plan.v[0]) - planned_speed(job["served"], old_t))
+            late = {} if self._late is None else {
+                "deadline": f"cannot be met, planned for the earliest arrival: {self._late}"}
             self._publish_plan(self._plan, self._latency_ms, "replanned",
                                f"replanned: {job['reason']}", stamp=job["start_ns"], values={
                                    "reason": job["reason"], "replans": self._replans,
                                    "speed_jump_mps": jump,
-                                   "start_s_m": float(self._plan.grid.s[0])})
+                                   "start_s_m": float(self._plan.grid.s[0]), **late},
+                               level=None if self._late is None else DiagnosticStatus.WARN)
         else:
             self._latency_ms = (time.monotonic() - self._since) * 1e3
             self._publish_plan(self._plan, self._latency_ms)
-        self._job = {}
 
     def _publish_plan(self, plan: Plan, latency_ms: float, state: str = "planned",
                       message: str = "optimal", stamp: int | None = None,
-                      values: dict | None = None) -> None:
+                      values: dict | None = None, level: int | None = None) -> None:
         """Setpoints stamped at the plan's start (now, or the replan's state time), then the
         profile, markers and OK status."""
         header, frame = self._route.header, self.get_parameter("frame_id").value
@@ -428,7 +440,7 @@ class PlannerNode(LifecycleNode):
             plan, self.get_parameter("output_period").value, frame, now))
         self._pubs["profile"].publish(plan_to_speed_profile(plan, header, now))
         self._pubs["markers"].publish(plan_markers(plan, Header(frame_id=frame, stamp=now)))
-        self._publish_status(header, state, message, values={
+        self._publish_status(header, state, message, level, values={
             **plan_values(plan), "latency_ms": latency_ms, "setpoints_stamp": stamp_text(now),
             **(values or {})})
         s = plan.summary
