@@ -8,16 +8,18 @@ law). All plain numpy; the mock aircraft node wraps `MockAircraft`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..params import Params
 from ..route.geometry import ProfilePath, SmoothPath
-from .vehicle import Command, State, rk4_step
+from .disturbances import HOLD_STOP_SPEED, Disturbances, Hold, StopProfile
+from .vehicle import V_CREEP, Command, State, rk4_step
 
 ARRIVAL_DISTANCE = 0.5  # m before the path's end counts as arrived (a plan may end moving)
 STOP_SPEED = 0.2  # m/s: stopped after the plan's end also counts as arrived
+BRAKE_GAIN = 1.0  # 1/s: speed feedback on the stopping profile of a hold
 
 
 @dataclass(frozen=True)
@@ -40,6 +42,18 @@ class Reference:
     def duration(self) -> float:
         return float(self.t[-1])
 
+    def from_zero(self) -> Reference:
+        """The same reference with s counted from its start (a replan's s may start at s0)."""
+        return self if self.s[0] == 0 else replace(self, s=self.s - self.s[0])
+
+    def time_at(self, s: float) -> float:
+        """The first time (s) the reference reaches along-track s (m); 0 before its start,
+        its duration past its end."""
+        i = int(np.clip(np.searchsorted(self.s, s, side="left"), 1, self.s.size - 1))
+        ds = self.s[i] - self.s[i - 1]
+        share = 0.0 if ds <= 0 else float(np.clip((s - self.s[i - 1]) / ds, 0.0, 1.0))
+        return float(self.t[i - 1] + share * (self.t[i] - self.t[i - 1]))
+
     def at(self, t: float) -> tuple[float, float, float, float, float]:
         """(s, v, T_l, T_r, delta) at time t; held at the final values after the end."""
         if t >= self.t[-1]:
@@ -60,11 +74,13 @@ class Gains:
 class PathProjector:
     """Nearest point on the smooth path, searched near the last match (routes do not jump)."""
 
-    def __init__(self, path: SmoothPath):
+    def __init__(self, path: SmoothPath, near: tuple[float, float] | None = None):
+        """`near`: a point (m) to start the search from (the whole path is searched once)."""
         table = path.table()
         self.s, self.x, self.y, self.heading = (table[k] for k in ("s", "x", "y", "heading"))
         self.length = path.length
-        self._i = 0
+        self._i = 0 if near is None else int(np.argmin((self.x - near[0]) ** 2
+                                                      + (self.y - near[1]) ** 2))
 
     def project(self, x: float, y: float) -> tuple[float, float, float]:
         """(s, cross-track error (m, + left of the path), path heading) at the match."""
@@ -116,55 +132,163 @@ def _wrap(angle: float) -> float:
     return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
+def _end(path: SmoothPath) -> tuple[float, float]:
+    geo = path.sample(np.array([path.length]))
+    return float(geo["x"][0]), float(geo["y"][0])
+
+
 class MockAircraft:
-    """The simulated aircraft following a plan: state, controller and tracking statistics."""
+    """The simulated aircraft following a plan: state, controller, disturbances and tracking
+    statistics. `time` is the run time (s); the reference is indexed at time - ref_start."""
 
     def __init__(self, params: Params, path: SmoothPath, reference: Reference,
-                 rate_hz: float = 100.0, gains: Gains = Gains()):
-        self.params, self.reference, self.gains = params, reference, gains
+                 rate_hz: float = 100.0, gains: Gains = Gains(),
+                 disturbances: Disturbances | None = None):
+        self.params, self.reference, self.gains = params, reference.from_zero(), gains
         self.dt = 1.0 / rate_hz
         self.projector = PathProjector(path)
         geo = path.sample(np.array([0.0]))
         amb = params.motor.start_temperature  # the motors start at the plan's temperature
         self.state = State(x=float(geo["x"][0]), y=float(geo["y"][0]),
-                           psi=float(geo["heading"][0]), vx=float(reference.v[0]),
+                           psi=float(geo["heading"][0]), vx=float(self.reference.v[0]),
                            theta_l=amb, theta_r=amb)
-        self.time = 0.0
+        self.time, self.ref_start, self.route_base = 0.0, 0.0, 0.0
         self.s, self.cross_track, self.along_error = 0.0, 0.0, 0.0
         self.max_cross_track = 0.0
         self.max_temperature = [amb, amb]
         self.arrival_time: float | None = None
-        self.end = (float(path.sample(np.array([path.length]))["x"][0]),
-                    float(path.sample(np.array([path.length]))["y"][0]))
+        self.end = _end(path)
+        self.plans = 1
+        self.disturbances = disturbances or Disturbances()
+        self.hold = self._new_hold(self.disturbances)
+        self._limits: tuple[float, Params, StopProfile] | None = None
+
+    @staticmethod
+    def _new_hold(d: Disturbances) -> Hold | None:
+        return None if d.hold_s is None else Hold(d.hold_s, d.hold_duration)
+
+    def set_disturbances(self, d: Disturbances) -> None:
+        """New disturbances from now on; a changed hold is ordered afresh."""
+        if (d.hold_s, d.hold_duration) != (self.disturbances.hold_s,
+                                          self.disturbances.hold_duration):
+            if self.hold is not None and self.hold.held:
+                self._release()
+            self.hold = self._new_hold(d)
+        self.disturbances, self._limits = d, None
+
+    def follow(self, path: SmoothPath, reference: Reference, t_offset: float) -> None:
+        """Go on along a new plan of the same route from the current state: the new path (the
+        projector starts near the aircraft) and reference, indexed at `t_offset` s now
+        (clipped to the reference's span). Route s, the hold and the statistics carry on."""
+        route_s = self.route_s
+        self.reference = reference.from_zero()
+        self.projector = PathProjector(path, near=(self.state.x, self.state.y))
+        self.s, self.cross_track, _ = self.projector.project(self.state.x, self.state.y)
+        self.route_base = route_s - self.s
+        self.ref_start = self.time - min(max(t_offset, 0.0), self.reference.duration)
+        self.end = _end(path)
+        self.plans += 1
 
     @property
     def arrived(self) -> bool:
         return self.arrival_time is not None
 
+    @property
+    def route_s(self) -> float:
+        """Along the route since its start (m), across plan switches."""
+        return self.route_base + self.s
+
+    @property
+    def ref_time(self) -> float:
+        return self.time - self.ref_start
+
+    @property
+    def torque_limit(self) -> float:
+        """The motor torque bound now (N m): motor.torque_max, derated from derate_time."""
+        return self.disturbances.torque_limit(self.time, self.params.motor.torque_max)
+
+    def _vehicle(self) -> tuple[Params, StopProfile]:
+        """The vehicle's parameters with the torque bound now, and its stopping profile."""
+        limit = self.torque_limit
+        if self._limits is None or self._limits[0] != limit:
+            params = self.params if limit == self.params.motor.torque_max else \
+                self.params.replace("motor", torque_max=limit)
+            self._limits = (limit, params, StopProfile(params, limit,
+                                                       self.disturbances.resistive_force))
+        return self._limits[1], self._limits[2]
+
+    def _steer(self, delta_ff: float, heading: float, cross: float, speed: float) -> float:
+        g, st = self.gains, self.state
+        course = st.psi + math.atan2(st.vy, max(st.vx, 1e-3))
+        return (delta_ff - g.k_course * _wrap(course - heading)
+                - math.atan(g.k_y * cross / max(speed, g.v_soft)))
+
     def command(self) -> Command:
         g, ac, st = self.gains, self.params.aircraft, self.state
-        s_ref, v_ref, t_l, t_r, delta_ff = self.reference.at(self.time)
+        hold = self.hold
+        if hold is not None and hold.held:
+            return Command(0.0, 0.0, self.reference.at(self.reference.time_at(self.s))[4], True)
+        s_ref, v_ref, t_l, t_r, delta_ff = self.reference.at(self.ref_time)
         s, cross, heading = self.projector.project(st.x, st.y)
         self.s, self.cross_track, self.along_error = s, cross, s_ref - s
         speed = math.hypot(st.vx, st.vy)
         extra = ac.wheel_radius * ac.mass * (g.k_s * (s_ref - s) + g.k_v * (v_ref - speed))
-        course = st.psi + math.atan2(st.vy, max(st.vx, 1e-3))
-        steer = (delta_ff - g.k_course * _wrap(course - heading)
-                 - math.atan(g.k_y * cross / max(speed, g.v_soft)))
         # no yaw-rate feedback on differential torque: in tight corners the planned yaw rate
         # is (kappa - beta') v, and pulling it toward kappa v fought the planned sideslip
-        return Command(t_l + 0.5 * extra, t_r + 0.5 * extra, steer)
+        cmd = Command(t_l + 0.5 * extra, t_r + 0.5 * extra,
+                      self._steer(delta_ff, heading, cross, speed))
+        if hold is not None and hold.phase == "pending":
+            cmd = self._brake_for(hold, cmd, speed, heading, cross)
+        return cmd
+
+    def _brake_for(self, hold: Hold, cmd: Command, speed: float, heading: float,
+                   cross: float) -> Command:
+        """The stopping profile's command where it asks for less torque than the plan's."""
+        ac = self.params.aircraft
+        _, profile = self._vehicle()
+        v_cap = profile.speed(hold.s_stop - self.route_s)
+        accel = -profile.deceleration(v_cap) + BRAKE_GAIN * (v_cap - speed)
+        total = ac.wheel_radius * (ac.mass * accel + ac.rolling_resistance
+                                   * math.tanh(speed / V_CREEP) + self.disturbances.resistive_force)
+        hold.braking = total < cmd.torque_l + cmd.torque_r
+        if not hold.braking:
+            return cmd
+        # the plan's differential torque and steering where the aircraft is, not where the
+        # plan would be by now
+        _, _, t_l, t_r, delta_ff = self.reference.at(self.reference.time_at(self.s))
+        return Command(0.5 * (total + t_l - t_r), 0.5 * (total - t_l + t_r),
+                       self._steer(delta_ff, heading, cross, speed))
+
+    def _release(self) -> None:
+        """The hold ends: the plan waits for the aircraft (its s = the aircraft's s now)."""
+        self.hold.phase, self.hold.released = "released", self.time
+        self.ref_start = self.time - self.reference.time_at(self.s)
+
+    def _update_hold(self) -> None:
+        hold = self.hold
+        if hold.phase == "pending" and hold.braking and \
+                math.hypot(self.state.vx, self.state.vy) < HOLD_STOP_SPEED:
+            hold.phase, hold.started, hold.stopped_at = "held", self.time, self.route_s
+            hold.braking = False
+        elif hold.held and self.time - hold.started >= hold.duration - 1e-9:
+            self._release()
 
     def step(self) -> None:
         """One control and integration step of 1/rate_hz seconds."""
         cmd = self.command()
-        self.state = rk4_step(self.state, cmd, self.dt, self.params)
+        params, _ = self._vehicle()
+        self.state = rk4_step(self.state, cmd, self.dt, params,
+                              self.disturbances.resistive_force)
         self.time += self.dt
         self.max_temperature = [max(self.max_temperature[0], self.state.theta_l),
                                 max(self.max_temperature[1], self.state.theta_r)]
-        if not self.arrived:
+        if self.hold is not None:
+            self._update_hold()
+        busy = self.hold is not None and (self.hold.held or self.hold.braking)
+        if not self.arrived and not busy:
             self.max_cross_track = max(self.max_cross_track, abs(self.cross_track))
-            stopped = self.time >= self.reference.duration and abs(self.state.vx) < STOP_SPEED
+            stopped = (self.ref_time >= self.reference.duration
+                       and abs(self.state.vx) < STOP_SPEED)
             if self.s >= self.projector.length - ARRIVAL_DISTANCE or stopped:
                 self.arrival_time = self.time
 
@@ -176,20 +300,28 @@ class MockAircraft:
             self.step()
 
     def summary(self) -> dict:
-        st = self.state
+        st, hold = self.state, self.hold
         return {
             "travel_time_s": self.arrival_time if self.arrived else None,
             "fuel_kg": st.fuel,
+            "fuel_drive_kg": st.fuel - self.params.apu.idle_fuel_flow * self.time,
             "final_position_error_m": math.hypot(st.x - self.end[0], st.y - self.end[1]),
             "max_cross_track_error_m": self.max_cross_track,
             "max_motor_temperature_c": {"left": self.max_temperature[0],
                                         "right": self.max_temperature[1]},
+            "plans": self.plans,
+            "torque_limit_nm": self.torque_limit,
+            "hold_started_s": None if hold is None else hold.started,
+            "hold_released_s": None if hold is None else hold.released,
+            "hold_stopped_at_m": None if hold is None else hold.stopped_at,
         }
 
 
 def run_closed_loop(mock: MockAircraft, margin: float = 60.0) -> dict:
-    """Drive the whole plan (until arrival, or the plan's end plus `margin` seconds)."""
-    limit = mock.reference.duration + margin
-    while not mock.arrived and mock.time < limit:
+    """Drive the rest of the plan (until arrival, or `margin` seconds, plus a hold's
+    duration, after the reference's end)."""
+    limit = mock.reference.duration + margin + (0.0 if mock.hold is None else
+                                                mock.hold.duration)
+    while not mock.arrived and mock.ref_time < limit:
         mock.step()
     return mock.summary()

@@ -41,6 +41,7 @@ class Command:
     torque_l: float  # N m, requested
     torque_r: float  # N m, requested
     steering: float  # rad, nose-gear angle delta
+    parked: bool = False  # wheel brakes hold the aircraft at rest (motors off)
 
 
 def limit_torque(torque: float, omega: float, params: Params) -> float:
@@ -62,8 +63,19 @@ def _sat(value: float, cap: float) -> float:
     return max(-cap, min(cap, value))
 
 
-def derivatives(s: tuple, cmd: Command, params: Params) -> tuple:
-    """Time derivative of the state tuple (order STATE)."""
+def _parked(s: tuple, params: Params) -> tuple:
+    """At rest on the brakes: the motors cool, the APU idles, nothing moves."""
+    mo = params.motor
+    cool_l = -mo.cooling_coefficient * (s[6] - mo.ambient_temperature)
+    cool_r = -mo.cooling_coefficient * (s[7] - mo.ambient_temperature)
+    return (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, cool_l, cool_r, params.apu.idle_fuel_flow, 0.0)
+
+
+def derivatives(s: tuple, cmd: Command, params: Params, resistive_force: float = 0.0) -> tuple:
+    """Time derivative of the state tuple (order STATE); `resistive_force` (N) acts along -x
+    body (a headwind or an upslope; negative: a tailwind or a downslope)."""
+    if cmd.parked:
+        return _parked(s, params)
     ac, mo, apu = params.aircraft, params.motor, params.apu
     _, _, psi, vx, vy, r, th_l, th_r, _, _ = s
     vxs = max(vx, 1e-3)
@@ -80,7 +92,8 @@ def derivatives(s: tuple, cmd: Command, params: Params) -> tuple:
     f_yl = _sat(ac.main_cornering_stiffness * alpha_l, ac.main_force_max)
     f_yr = _sat(ac.main_cornering_stiffness * alpha_r, ac.main_force_max)
     f_roll = ac.rolling_resistance * math.tanh(vx / V_CREEP)
-    fx = -f_cf * math.sin(delta) + (t_l + t_r) / ac.wheel_radius - f_roll  # eq. (1)
+    fx = (-f_cf * math.sin(delta) + (t_l + t_r) / ac.wheel_radius - f_roll  # eq. (1)
+          - resistive_force)
     fy = f_yl + f_yr + f_cf * math.cos(delta)  # eq. (2)
     mz = (ac.nose_gear_x * f_cf * math.cos(delta)  # eq. (3)
           + ac.half_track * (t_r - t_l) / ac.wheel_radius - ac.main_gear_x * (f_yl + f_yr))
@@ -102,16 +115,20 @@ def _substeps(state: State, dt: float, params: Params) -> int:
     return max(1, math.ceil(dt * rate / 1.0))
 
 
-def rk4_step(state: State, cmd: Command, dt: float, params: Params) -> State:
-    """Advance by dt seconds (split into stable sub-steps at low speed)."""
-    n = _substeps(state, dt, params)
-    h = dt / n
+def rk4_step(state: State, cmd: Command, dt: float, params: Params,
+             resistive_force: float = 0.0) -> State:
+    """Advance by dt seconds (split into stable sub-steps at low speed). A parked command
+    first sets the velocities to zero (the brakes hold the aircraft)."""
+    if cmd.parked:
+        state = replace(state, vx=0.0, vy=0.0, r=0.0)
+    n = 1 if cmd.parked else _substeps(state, dt, params)
+    h, f = dt / n, resistive_force
     s = state.as_tuple()
     for _ in range(n):
-        k1 = derivatives(s, cmd, params)
-        k2 = derivatives(tuple(a + 0.5 * h * b for a, b in zip(s, k1)), cmd, params)
-        k3 = derivatives(tuple(a + 0.5 * h * b for a, b in zip(s, k2)), cmd, params)
-        k4 = derivatives(tuple(a + h * b for a, b in zip(s, k3)), cmd, params)
+        k1 = derivatives(s, cmd, params, f)
+        k2 = derivatives(tuple(a + 0.5 * h * b for a, b in zip(s, k1)), cmd, params, f)
+        k3 = derivatives(tuple(a + 0.5 * h * b for a, b in zip(s, k2)), cmd, params, f)
+        k4 = derivatives(tuple(a + h * b for a, b in zip(s, k3)), cmd, params, f)
         s = tuple(a + h / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4)
                   for a, b1, b2, b3, b4 in zip(s, k1, k2, k3, k4))
     return replace(state, **dict(zip(STATE, s)))
