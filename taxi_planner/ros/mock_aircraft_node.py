@@ -2,12 +2,18 @@
 
 Follows the geometry the planner published (`speed_profile`: x, y and heading per grid pose)
 with the `setpoints` of the same plan (setpoints.header.stamp equals the stamp of the first
-speed_profile pose); each new plan restarts the run from the path's start. Reports ERROR in
-`tracking_status` when the cross-track error exceeds `max_cross_track_error`, or when the plan
-is not for the current `route` (its speed_profile header differs) for longer than
-MISMATCH_GRACE. Simulated time runs `time_scale` times faster than the wall clock.
-Publishes `odom`, `motor_temperature/left|right`, `fuel_used`, `tracking_status` and the
-aircraft as an arrow on `aircraft_marker`.
+speed_profile pose). A plan for the route it is driving continues from the aircraft's state
+(indexed at sim time - setpoints.header.stamp); a plan for another route, or any plan while
+idle or arrived, restarts the run from the path's start. Reports ERROR in `tracking_status`
+when the cross-track error exceeds `max_cross_track_error`, or when the plan is not for the
+current `route` (its speed_profile header differs) for longer than MISMATCH_GRACE.
+
+The node is the world's clock: simulated time starts at the wall-clock time at start-up, runs
+`time_scale` times faster than the wall clock (idle too) and is published on `/clock`
+(`publish_clock`); with `pause_while_planning` it stands still while the planner plans. All
+stamps are simulated time. Disturbances (a hold, a motor derating, a resistive force) are
+parameters. Publishes `odom`, `motor_temperature/left|right`, `fuel_used`, `tracking_status`
+and the aircraft as an arrow on `aircraft_marker`.
 """
 
 from __future__ import annotations
@@ -15,19 +21,22 @@ from __future__ import annotations
 import math
 import time
 
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry, Path
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Temperature
 from std_msgs.msg import ColorRGBA, Float64, Header
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import Marker
 
 from ..errors import InputError
+from ..sim.disturbances import Disturbances
 from ..sim.tracking import MockAircraft, path_from_poses
 from .convert import LATCHED, pose_heading, setpoints_to_reference, stamp_text, to_nanoseconds
-from .parameters import declare_core_parameters, read_params, validate_changes
+from .parameters import NULL, declare_core_parameters, from_ros, read_params, validate_changes
 from .runner import run_node
 
 SECTIONS = ("aircraft", "motor", "apu")  # the vehicle; the path comes from the planner
@@ -35,6 +44,17 @@ TICK = 0.02  # s of wall time per timer tick
 TICK_BUDGET = 0.2  # s: the most wall time one tick may simulate, so the executor stays live
 MISMATCH_GRACE = 0.5  # s of wall time a plan may lag a new route before it is an ERROR
 STATUS_NAME = "mock_aircraft: tracking"
+PLANNING = ("planning", "replanning")  # plan_status states during which the world may wait
+STAMP_SKEW = 1.0  # s: a continued plan stamped further from sim time than this is logged
+DISTURBANCES = {  # parameter: (default, description)
+    "hold_s": (NULL, "route s [m] (driven since the route's start) where ground control "
+               "stops the aircraft; 'null' for no hold"),
+    "hold_duration": (0.0, "time [s] the aircraft is held at hold_s"),
+    "derate_time": (NULL, "run time [s] from which the motor torque is derated; 'null': never"),
+    "derate_factor": (1.0, "k in (0, 1]: the torque bound is k motor.torque_max from "
+                      "derate_time"),
+    "resistive_force": (0.0, "constant force [N] along -x body (headwind or upslope)"),
+}
 
 
 def _range(lo, hi, text):
@@ -44,6 +64,23 @@ def _range(lo, hi, text):
 
 def _same_header(a, b) -> bool:
     return a.frame_id == b.frame_id and to_nanoseconds(a.stamp) == to_nanoseconds(b.stamp)
+
+
+def _time(nanoseconds: int) -> Time:
+    sec, nanosec = divmod(nanoseconds, 1_000_000_000)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def disturbances_from(values: dict) -> Disturbances:
+    """Disturbances from parameter values ('null' for None, integers as floats); InputError
+    naming the parameter."""
+    def number(name):
+        value = from_ros(values[name])
+        if isinstance(value, int) and not isinstance(value, bool):
+            return float(value)
+        return value
+
+    return Disturbances(**{name: number(name) for name in DISTURBANCES})
 
 
 class MockAircraftNode(Node):
@@ -59,27 +96,87 @@ class MockAircraftNode(Node):
             0.01, 1000.0, "cross-track error [m] above which tracking_status is ERROR"))
         self.declare_parameter("frame_id", "map", ParameterDescriptor(
             description="frame of the odometry"))
-        self.add_on_set_parameters_callback(lambda c: validate_changes(self, c, SECTIONS))
+        self.declare_parameter("publish_clock", True, ParameterDescriptor(
+            description="publish the simulated time on /clock"))
+        self.declare_parameter("pause_while_planning", False, ParameterDescriptor(
+            description="simulated time stands still while plan_status says planning or "
+            "replanning, or has not yet answered the current route"))
+        for name, (default, text) in DISTURBANCES.items():
+            self.declare_parameter(name, default, ParameterDescriptor(description=text,
+                                                                      dynamic_typing=True))
+        self.disturbances = disturbances_from(self._disturbance_values())  # InputError
+        self.add_on_set_parameters_callback(self._validate)
+        self.add_post_set_parameters_callback(self._on_parameters_set)
         self.create_subscription(Path, "route", self._on_route, LATCHED)
         self.create_subscription(Path, "speed_profile", self._on_profile, LATCHED)
         self.create_subscription(JointTrajectory, "setpoints", self._on_setpoints, LATCHED)
+        self.create_subscription(DiagnosticArray, "plan_status", self._on_plan_status, LATCHED)
         self.pub_odom = self.create_publisher(Odometry, "odom", 10)
         self.pub_temp = {side: self.create_publisher(Temperature, f"motor_temperature/{side}", 10)
                          for side in ("left", "right")}
         self.pub_fuel = self.create_publisher(Float64, "fuel_used", 10)
         self.pub_status = self.create_publisher(DiagnosticArray, "tracking_status", LATCHED)
         self.pub_marker = self.create_publisher(Marker, "aircraft_marker", 10)
+        self.pub_clock = self.create_publisher(Clock, "/clock", 10)
         self.route_header = None  # the current route's header, once one was seen
         self.profile: Path | None = None
         self.setpoints: JointTrajectory | None = None
         self.mock: MockAircraft | None = None
         self.diverged: str | None = None
+        self._driving: Header | None = None  # the route header of the plan being driven
+        self._driven_stamp: int | None = None  # setpoints stamp (ns) of the plan being driven
+        self._plan_state: tuple[str, str] | None = None  # plan_status (state, route_stamp)
         self._mismatch_since: float | None = None
         self._next_publish = 0.0
+        self._epoch_ns = time.time_ns()  # simulated time starts at the wall clock's
+        self._sim_s = 0.0  # simulated seconds since _epoch_ns
+        self._run_start_ns = self._epoch_ns
         self.create_timer(TICK, self._tick)
 
+    # parameters --------------------------------------------------------------------------
+    def _disturbance_values(self, changes=()) -> dict:
+        values = {name: self.get_parameter(name).value for name in DISTURBANCES}
+        values.update({p.name: p.value for p in changes if p.name in DISTURBANCES})
+        return values
+
+    def _validate(self, changes) -> SetParametersResult:
+        try:
+            disturbances_from(self._disturbance_values(changes))
+        except InputError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return validate_changes(self, changes, SECTIONS)
+
+    def _on_parameters_set(self, changes) -> None:
+        if any(p.name in DISTURBANCES for p in changes):
+            self.disturbances = disturbances_from(self._disturbance_values())
+            if self.mock is not None:
+                self.mock.set_disturbances(self.disturbances)
+
+    # simulated time ----------------------------------------------------------------------
+    def sim_nanoseconds(self) -> int:
+        return self._epoch_ns + int(round(self._sim_s * 1e9))
+
+    def sim_stamp(self) -> Time:
+        return _time(self.sim_nanoseconds())
+
+    def paused(self) -> bool:
+        """pause_while_planning, and the planner is planning or has not answered the route."""
+        if not self.get_parameter("pause_while_planning").value:
+            return False
+        if self._plan_state is not None and self._plan_state[0] in PLANNING:
+            return True
+        return self.route_header is not None and (
+            self._plan_state is None or self._plan_state[1] != stamp_text(
+                self.route_header.stamp))
+
+    # inputs ------------------------------------------------------------------------------
     def _on_route(self, msg: Path) -> None:
         self.route_header = msg.header  # checked against the plan's in _tick
+
+    def _on_plan_status(self, msg: DiagnosticArray) -> None:
+        if msg.status:
+            values = {kv.key: kv.value for kv in msg.status[0].values}
+            self._plan_state = (values.get("state", ""), values.get("route_stamp", ""))
 
     def _on_profile(self, msg: Path) -> None:
         self.profile = msg
@@ -90,27 +187,50 @@ class MockAircraftNode(Node):
         self._update()
 
     def _update(self) -> None:
-        """Start driving when setpoints and speed_profile are one plan; else stop and say why."""
-        self.mock, sp, prof = None, self.setpoints, self.profile
+        """Drive the plan once setpoints and speed_profile are one plan: continue on the same
+        route, else restart. Empty setpoints stop it; a half-arrived plan keeps the old one."""
+        sp, prof = self.setpoints, self.profile
         if sp is None or not sp.points:
+            self.mock, self._driven_stamp = None, None
             self._idle("waiting for a plan")
             return
+        stamp = to_nanoseconds(sp.header.stamp)
         if prof is None or len(prof.poses) < 2 or to_nanoseconds(
-                prof.poses[0].header.stamp) != to_nanoseconds(sp.header.stamp):
-            self._idle("waiting for the speed_profile of these setpoints")
+                prof.poses[0].header.stamp) != stamp:
+            if self.mock is None:
+                self._idle("waiting for the speed_profile of these setpoints")
             return
+        if self.mock is not None and stamp == self._driven_stamp:
+            return  # this plan is being driven already
         try:
             reference = setpoints_to_reference(sp)
             path = path_from_poses([p.pose.position.x for p in prof.poses],
                                    [p.pose.position.y for p in prof.poses],
                                    [pose_heading(p.pose) for p in prof.poses])
         except (InputError, ValueError) as exc:
+            self.mock, self._driven_stamp = None, None
             self._idle(f"unusable plan: {exc}", DiagnosticStatus.ERROR)
             return
-        self.mock = MockAircraft(read_params(self, SECTIONS), path, reference,
-                                 rate_hz=self.get_parameter("rate_hz").value)
-        self.diverged, self._next_publish = None, 0.0
-        self.get_logger().info(f"driving a {reference.duration:.1f} s plan")
+        mock = self.mock
+        if mock is not None and not mock.arrived and self._driving is not None \
+                and _same_header(prof.header, self._driving):
+            offset = (self.sim_nanoseconds() - stamp) * 1e-9
+            if not -STAMP_SKEW <= offset <= reference.duration:
+                self.get_logger().warning(
+                    f"setpoints stamped {offset:+.1f} s before the simulated time: indexed "
+                    f"at {min(max(offset, 0.0), reference.duration):.1f} s (is the planner "
+                    f"on use_sim_time?)")
+            mock.follow(path, reference, offset)
+            self.get_logger().info(f"following a new {reference.duration:.1f} s plan from "
+                                   f"s = {mock.route_s:.0f} m (plan {mock.plans})")
+        else:
+            self.mock = MockAircraft(read_params(self, SECTIONS), path, reference,
+                                     rate_hz=self.get_parameter("rate_hz").value,
+                                     disturbances=self.disturbances)
+            self.diverged, self._next_publish = None, 0.0
+            self._run_start_ns = self.sim_nanoseconds()
+            self.get_logger().info(f"driving a {reference.duration:.1f} s plan")
+        self._driving, self._driven_stamp = prof.header, stamp
 
     def _foreign(self) -> str | None:
         """Why the plan is not for the current route, or None."""
@@ -136,21 +256,30 @@ class MockAircraftNode(Node):
         elif now - self._mismatch_since > MISMATCH_GRACE and self.mock is not None:
             self.get_logger().error(reason)
             self._publish_status(DiagnosticStatus.ERROR, reason, {"state": "stopped"})
-            self.mock = None
+            self.mock, self._driven_stamp = None, None
         return False
 
+    # simulation --------------------------------------------------------------------------
     def _tick(self) -> None:
+        if self.paused():
+            return
+        span = self.get_parameter("time_scale").value * TICK
         mock = self.mock
         if mock is None or mock.arrived or not self._check_route():
+            self._sim_s += span
+            self._publish_clock()
             return
-        target = mock.time + self.get_parameter("time_scale").value * TICK
+        target = self._sim_s + span
         period = 1.0 / self.get_parameter("publish_rate_hz").value
         deadline = time.monotonic() + TICK_BUDGET
-        while mock.time < target and not mock.arrived and time.monotonic() < deadline:
+        while self._sim_s < target and not mock.arrived and time.monotonic() < deadline:
             mock.step()
+            self._sim_s += mock.dt
             if mock.time >= self._next_publish:
+                self._publish_clock()
                 self._publish(mock)
                 self._next_publish = mock.time + period
+        self._publish_clock()
         if mock.arrived:
             self._publish(mock)
             s = mock.summary()
@@ -158,8 +287,12 @@ class MockAircraftNode(Node):
                                    f"{s['fuel_kg']:.3f} kg, max cross-track "
                                    f"{s['max_cross_track_error_m']:.2f} m")
 
+    def _publish_clock(self) -> None:
+        if self.get_parameter("publish_clock").value:
+            self.pub_clock.publish(Clock(clock=self.sim_stamp()))
+
     def _publish(self, mock: MockAircraft) -> None:
-        st, now = mock.state, self.get_clock().now().to_msg()
+        st, now = mock.state, self.sim_stamp()
         frame = self.get_parameter("frame_id").value
         odom = Odometry()
         odom.header.stamp, odom.header.frame_id, odom.child_frame_id = now, frame, "base_link"
@@ -176,17 +309,28 @@ class MockAircraftNode(Node):
         limit = self.get_parameter("max_cross_track_error").value
         if self.diverged is None and abs(mock.cross_track) > limit:
             self.diverged = (f"diverged: cross-track error {abs(mock.cross_track):.2f} m > "
-                             f"{limit:g} m at s = {mock.s:.0f} m, t = {mock.time:.1f} s")
+                             f"{limit:g} m at s = {mock.route_s:.0f} m, t = {mock.time:.1f} s")
             self.get_logger().error(self.diverged)
-        values = {"state": "arrived" if mock.arrived else "driving", "sim_time_s": mock.time,
-                  "along_track_s_m": mock.s,
+        hold = mock.hold
+        state = "arrived" if mock.arrived else "held" if hold is not None and hold.held \
+            else "driving"
+        values = {"state": state, "sim_time_s": mock.time,
+                  "run_started_stamp": stamp_text(_time(self._run_start_ns)),
+                  "along_track_s_m": mock.route_s,
                   "cross_track_error_m": mock.cross_track,
                   "along_track_error_m": mock.along_error,
                   "max_cross_track_error_m": summary["max_cross_track_error_m"],
                   "arrived": mock.arrived, "travel_time_s": summary["travel_time_s"],
-                  "fuel_kg": st.fuel, "final_position_error_m": summary["final_position_error_m"],
+                  "fuel_kg": st.fuel, "fuel_drive_kg": summary["fuel_drive_kg"],
+                  "final_position_error_m": summary["final_position_error_m"],
                   "max_temperature_left_c": mock.max_temperature[0],
-                  "max_temperature_right_c": mock.max_temperature[1]}
+                  "max_temperature_right_c": mock.max_temperature[1],
+                  "plans": mock.plans, "torque_limit_nm": summary["torque_limit_nm"],
+                  "hold_state": "none" if hold is None else
+                  "braking" if hold.braking else hold.phase,
+                  "hold_started_s": summary["hold_started_s"],
+                  "hold_released_s": summary["hold_released_s"],
+                  "hold_stopped_at_m": summary["hold_stopped_at_m"]}
         message = values["state"] if self.diverged is None else self.diverged
         self._publish_status(DiagnosticStatus.OK if self.diverged is None
                              else DiagnosticStatus.ERROR, message, values)
@@ -208,8 +352,7 @@ class MockAircraftNode(Node):
         status = DiagnosticStatus(name=STATUS_NAME, hardware_id="mock_aircraft", level=level,
                                   message=message,
                                   values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
-        header = Header(stamp=self.get_clock().now().to_msg(),
-                        frame_id=self.get_parameter("frame_id").value)
+        header = Header(stamp=self.sim_stamp(), frame_id=self.get_parameter("frame_id").value)
         self.pub_status.publish(DiagnosticArray(header=header, status=[status]))
 
 
