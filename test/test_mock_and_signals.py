@@ -39,9 +39,9 @@ KM = RouteInput(np.array([0.0, 400.0, 400.0, 700.0]), np.array([0.0, 0.0, 300.0,
 class Loop:
     """planner (optional) + mock_aircraft + probe on a private domain."""
 
-    def __init__(self, planner_overrides=None, mock_overrides=()):
+    def __init__(self, planner_overrides=None, mock_overrides=(), domain_slot=3):
         self.ctx = rclpy.context.Context()
-        rclpy.init(context=self.ctx, domain_id=ros_domain(3))
+        rclpy.init(context=self.ctx, domain_id=ros_domain(domain_slot))
         self.nodes = []
         if planner_overrides is not None:
             self.nodes.append(PlannerNode(context=self.ctx, parameter_overrides=planner_overrides))

@@ -1,0 +1,194 @@
+"""mock_aircraft over DDS for online operation (issue 10): the simulated clock, pausing while
+the planner plans, continuing a new plan of the same route, disturbance parameters.
+
+The mock alone: these tests publish plan_status, setpoints and speed_profile themselves (or
+run the planner without replanning)."""
+
+import math
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy", reason="ROS 2 wheels (the [ros] extra) not installed")
+
+from conftest import ros_domain  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from std_msgs.msg import Header  # noqa: E402
+from test_mock_and_signals import KM, Loop, line_route  # noqa: E402
+
+from taxi_planner.errors import InputError  # noqa: E402
+from taxi_planner.params import Params  # noqa: E402
+from taxi_planner.plan import plan_route  # noqa: E402
+from taxi_planner.ros.convert import (  # noqa: E402
+    plan_status,
+    plan_to_setpoints,
+    plan_to_speed_profile,
+    route_to_path,
+    to_nanoseconds,
+)
+from taxi_planner.ros.mock_aircraft_node import MockAircraftNode  # noqa: E402
+from taxi_planner.route.schedule import StartState  # noqa: E402
+
+SLOT = 6
+
+
+def _loop(planner_overrides=None, mock_overrides=()):
+    loop = Loop(planner_overrides, mock_overrides, domain_slot=SLOT)
+    loop.clock = []
+    loop.probe.create_subscription(Clock, "/clock", loop.clock.append, QoSProfile(
+        depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+    return loop
+
+
+def _clock_s(loop) -> float:
+    return to_nanoseconds(loop.clock[-1].clock) * 1e-9
+
+
+def _spin_for(loop, seconds):
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        loop.ex.spin_once(timeout_sec=0.02)
+
+
+def _say(loop, header, state):
+    loop.publish("plan_status", plan_status(header, state, DiagnosticStatus.OK, state))
+
+
+def test_clock_runs_idle_and_stands_still_while_planning():
+    loop = _loop(mock_overrides=[Parameter("time_scale", value=50.0),
+                                 Parameter("pause_while_planning", value=True)])
+    try:
+        wall = time.time()
+        loop.spin_until(lambda: len(loop.clock) > 5, 30, "/clock")
+        assert abs(_clock_s(loop) - wall) < 60.0  # it starts at the wall clock's time
+        t0, w0 = _clock_s(loop), time.monotonic()
+        _spin_for(loop, 1.0)
+        rate = (_clock_s(loop) - t0) / (time.monotonic() - w0)
+        assert 5.0 < rate <= 50.0 * 1.05  # idle, at most time_scale x the wall clock
+        header = Header(frame_id="map", stamp=loop.probe.get_clock().now().to_msg())
+        _say(loop, header, "planning")
+        loop.spin_until(loop.mock.paused, 10, "the mock to see 'planning'")
+        _spin_for(loop, 0.2)
+        frozen = _clock_s(loop)
+        _spin_for(loop, 0.5)
+        assert _clock_s(loop) == frozen
+        _say(loop, header, "planned")
+        loop.spin_until(lambda: _clock_s(loop) > frozen + 2.0, 10, "the clock to go on")
+    finally:
+        loop.close()
+
+
+def _publish(loop, plan, route_header, stamp):
+    loop.publish("setpoints", plan_to_setpoints(plan, 0.5, "map", stamp))
+    loop.publish("speed_profile", plan_to_speed_profile(plan, route_header, stamp))
+
+
+@pytest.fixture(scope="module")
+def km_plan():
+    return plan_route(KM, Params().replace("planner", end_speed=0.0))
+
+
+def test_a_new_plan_of_the_same_route_is_continued(km_plan):
+    """Mid-run, a replan from the aircraft's state (stamped with the state's sim time, the
+    world paused while it is solved): the aircraft drives on from where it is, no restart."""
+    loop = _loop(mock_overrides=[Parameter("time_scale", value=200.0),
+                                 Parameter("pause_while_planning", value=True),
+                                 Parameter("derate_time", value=20.0),
+                                 Parameter("derate_factor", value=0.8)])
+    try:
+        header = Header(frame_id="map", stamp=loop.probe.get_clock().now().to_msg())
+        loop.publish("route", route_to_path(KM, "map", header.stamp))
+        _say(loop, header, "planning")
+        loop.spin_until(loop.mock.paused, 10, "pause")
+        _publish(loop, km_plan, header, loop.mock.sim_stamp())
+        _say(loop, header, "planned")
+        loop.spin_until(lambda: loop.got["status"] and float(
+            loop.values().get("along_track_s_m", 0)) > 250, 60, "s > 250 m")
+        _say(loop, header, "replanning")
+        loop.spin_until(loop.mock.paused, 10, "pause for the replan")
+        mock = loop.mock.mock
+        t_switch, s0 = mock.time, mock.route_s
+        replan = plan_route(KM, km_plan.params, start=StartState(
+            s=s0, speed=math.hypot(mock.state.vx, mock.state.vy)))
+        _publish(loop, replan, header, loop.mock.sim_stamp())
+        _say(loop, header, "planned")
+        loop.spin_until(loop.arrived, 120, "arrival")
+        v = loop.values()
+        assert v["plans"] == "2"
+        assert float(v["travel_time_s"]) == pytest.approx(
+            t_switch + replan.summary["travel_time_s"], rel=0.02)
+        assert float(v["final_position_error_m"]) < 5.0
+        assert float(v["max_cross_track_error_m"]) < 1.5
+        assert float(v["torque_limit_nm"]) == pytest.approx(0.8 * Params().motor.torque_max)
+        odom = loop.got["odom"]
+        x = np.array([m.pose.pose.position.x for m in odom])
+        speed = np.array([m.twist.twist.linear.x for m in odom])
+        stamps = np.array([to_nanoseconds(m.header.stamp) for m in odom])
+        assert np.all(np.diff(stamps) > 0)  # sim time, never back
+        assert np.all(np.diff(x)[: int(np.argmax(x))] > -0.5)  # no jump back to the start
+        # continuous through the switch: within what the motors can do (the probe's queue
+        # drops messages at this time scale, so rates between the messages it got)
+        assert np.max(np.abs(np.diff(speed)) / (np.diff(stamps) * 1e-9)) < 1.0
+    finally:
+        loop.close()
+
+
+def test_hold_without_replanning_arrives_late():
+    """The planner plans once; ground control holds the aircraft 20 s at s = 300 m."""
+    loop = _loop(planner_overrides=[], mock_overrides=[
+        Parameter("hold_s", value=300), Parameter("hold_duration", value=20.0)])
+    try:
+        loop.publish("route", route_to_path(line_route(600.0), "map",
+                                            loop.probe.get_clock().now().to_msg()))
+        loop.spin_until(loop.arrived, what="arrival")
+        planned = loop.nodes[0]._plan.summary["travel_time_s"]
+        v = loop.values()
+        states = {kv.value for m in loop.got["status"] for kv in m.status[0].values
+                  if kv.key == "state"}
+        assert "held" in states
+        assert float(v["hold_released_s"]) - float(v["hold_started_s"]) == pytest.approx(
+            20.0, abs=0.011)
+        assert abs(float(v["hold_stopped_at_m"]) - 300.0) < 1.0
+        assert 20.0 <= float(v["travel_time_s"]) - planned <= 45.0
+    finally:
+        loop.close()
+
+
+def test_bad_disturbance_parameters_are_refused():
+    loop = _loop()
+    try:
+        node = loop.mock
+        for name, value, text in (("hold_duration", -1.0, "hold_duration = -1.0 must be"),
+                                  ("derate_factor", 1.5, "derate_factor = 1.5 must be in"),
+                                  ("hold_s", "soon", "hold_s = 'soon' must be a finite"),
+                                  ("resistive_force", math.nan, "resistive_force = nan")):
+            result = node.set_parameters([Parameter(name, value=value)])[0]
+            assert not result.successful and result.reason.startswith(text)
+        assert node.set_parameters([Parameter("hold_s", value=120)])[0].successful
+        assert node.disturbances.hold_s == 120.0
+        assert node.set_parameters([Parameter("hold_s", value="null")])[0].successful
+        assert node.disturbances.hold_s is None
+        with pytest.raises(InputError, match="derate_factor = 0"):
+            MockAircraftNode(context=loop.ctx, parameter_overrides=[
+                Parameter("derate_factor", value=0.0)])
+    finally:
+        loop.close()
+
+
+def test_mock_script_bad_parameter_exits_2():
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               ROS_DOMAIN_ID=str(ros_domain(SLOT)))
+    proc = subprocess.run([str(Path(sys.executable).parent / "mock_aircraft"), "--ros-args",
+                           "-p", "hold_duration:=-3.0"], capture_output=True, text=True,
+                          env=env, timeout=60)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [
+        "error: hold_duration = -3.0 must be a finite number >= 0 s"]
