@@ -68,20 +68,27 @@ def test_clock_runs_idle_and_stands_still_while_planning():
     try:
         wall = time.time()
         loop.spin_until(lambda: len(loop.clock) > 5, 30, "/clock")
-        assert abs(_clock_s(loop) - wall) < 60.0  # it starts at the wall clock's time
+        assert abs(_clock_s(loop) - wall) < 5.0  # it starts at the wall clock's time
+        _spin_for(loop, 0.3)
+        assert _clock_s(loop) == to_nanoseconds(loop.clock[0].clock) * 1e-9  # no planner yet
+        header = Header(frame_id="map", stamp=loop.probe.get_clock().now().to_msg())
+        _say(loop, header, "planned")
+        loop.spin_until(lambda: not loop.mock.paused(), 10, "the mock to see 'planned'")
         t0, w0 = _clock_s(loop), time.monotonic()
         _spin_for(loop, 1.0)
         rate = (_clock_s(loop) - t0) / (time.monotonic() - w0)
         assert 5.0 < rate <= 50.0 * 1.05  # idle, at most time_scale x the wall clock
-        header = Header(frame_id="map", stamp=loop.probe.get_clock().now().to_msg())
-        _say(loop, header, "planning")
-        loop.spin_until(loop.mock.paused, 10, "the mock to see 'planning'")
+        _say(loop, header, "replanning")
+        loop.spin_until(loop.mock.paused, 10, "the mock to see 'replanning'")
         _spin_for(loop, 0.2)
         frozen = _clock_s(loop)
         _spin_for(loop, 0.5)
         assert _clock_s(loop) == frozen
         _say(loop, header, "planned")
         loop.spin_until(lambda: _clock_s(loop) > frozen + 2.0, 10, "the clock to go on")
+        # a route the planner has not answered yet: the world waits for it
+        loop.publish("route", route_to_path(KM, "map", loop.probe.get_clock().now().to_msg()))
+        loop.spin_until(loop.mock.paused, 10, "the mock to wait for the new route's plan")
     finally:
         loop.close()
 
@@ -192,3 +199,21 @@ def test_mock_script_bad_parameter_exits_2():
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines() == [
         "error: hold_duration = -3.0 must be a finite number >= 0 s"]
+
+
+def test_route_message_carries_the_deadline_on_the_last_pose():
+    from builtin_interfaces.msg import Time
+
+    from taxi_planner.ros.route_publisher_node import check_arrive_by, route_message
+
+    stamp = Time(sec=1000, nanosec=900_000_000)
+    msg = route_message(KM, "map", stamp, 600.25)
+    assert to_nanoseconds(msg.header.stamp) == to_nanoseconds(stamp)
+    assert [to_nanoseconds(p.header.stamp) for p in msg.poses[:-1]] == [0] * 3
+    assert to_nanoseconds(msg.poses[-1].header.stamp) == 1601_150_000_000
+    assert all(p.header.frame_id == "map" for p in msg.poses)
+    plain = route_message(KM, "map", stamp)
+    assert [to_nanoseconds(p.header.stamp) for p in plain.poses] == [0] * 4
+    for bad in (0.0, -3.0, math.inf, "soon"):
+        with pytest.raises(InputError, match="arrive_by = .* must be a positive number"):
+            check_arrive_by(bad)

@@ -99,8 +99,8 @@ class MockAircraftNode(Node):
         self.declare_parameter("publish_clock", True, ParameterDescriptor(
             description="publish the simulated time on /clock"))
         self.declare_parameter("pause_while_planning", False, ParameterDescriptor(
-            description="simulated time stands still while plan_status says planning or "
-            "replanning, or has not yet answered the current route"))
+            description="simulated time stands still until plan_status has said anything, "
+            "while it says planning or replanning, and until it answers the current route"))
         for name, (default, text) in DISTURBANCES.items():
             self.declare_parameter(name, default, ParameterDescriptor(description=text,
                                                                       dynamic_typing=True))
@@ -160,14 +160,14 @@ class MockAircraftNode(Node):
         return _time(self.sim_nanoseconds())
 
     def paused(self) -> bool:
-        """pause_while_planning, and the planner is planning or has not answered the route."""
+        """pause_while_planning, and the planner has not said anything yet, is planning, or
+        has not answered the current route."""
         if not self.get_parameter("pause_while_planning").value:
             return False
-        if self._plan_state is not None and self._plan_state[0] in PLANNING:
+        if self._plan_state is None or self._plan_state[0] in PLANNING:
             return True
-        return self.route_header is not None and (
-            self._plan_state is None or self._plan_state[1] != stamp_text(
-                self.route_header.stamp))
+        return self.route_header is not None and self._plan_state[1] != stamp_text(
+            self.route_header.stamp)
 
     # inputs ------------------------------------------------------------------------------
     def _on_route(self, msg: Path) -> None:
@@ -262,6 +262,7 @@ class MockAircraftNode(Node):
     # simulation --------------------------------------------------------------------------
     def _tick(self) -> None:
         if self.paused():
+            self._publish_clock()  # standing still, for late joiners
             return
         span = self.get_parameter("time_scale").value * TICK
         mock = self.mock
