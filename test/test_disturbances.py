@@ -13,7 +13,11 @@ from taxi_planner.plan import plan_route, resample
 from taxi_planner.route.geometry import SmoothPath
 from taxi_planner.route.load import RouteInput
 from taxi_planner.route.schedule import StartState
-from taxi_planner.sim.disturbances import HOLD_DECELERATION, Disturbances, StopProfile
+from taxi_planner.sim.disturbances import (
+    BRAKE_DECELERATION_MAX,
+    HOLD_DECELERATION,
+    Disturbances,
+)
 from taxi_planner.sim.tracking import MockAircraft, Reference, path_from_poses, run_closed_loop
 from taxi_planner.sim.vehicle import Command, State, rk4_step
 
@@ -98,17 +102,12 @@ def test_bad_disturbances_name_the_parameter(kwargs, text):
     assert str(err.value).startswith(text) and "\n" not in str(err.value)
 
 
-def test_stop_profile_decelerates_within_the_motors():
-    profile = StopProfile(P, MO.torque_max, 0.0)
-    assert profile.speed(0.0) == 0.0 and profile.speed(-3.0) == 0.0
-    # at low speed the profile brakes at HOLD_DECELERATION: v = sqrt(2 a d)
-    assert profile.speed(4.0) == pytest.approx(math.sqrt(2 * HOLD_DECELERATION * 4.0), rel=1e-3)
-    # at the top speed the motors' power bound leaves less: it brakes later and longer
-    v = 15.0
-    motors = 2 * 0.8 * MO.power_max / (v / AC.wheel_radius) / AC.wheel_radius
-    assert profile.deceleration(v) == pytest.approx(
-        (motors + AC.rolling_resistance) / AC.mass, rel=1e-3)
-    assert profile.deceleration(v) < HOLD_DECELERATION
+def test_wheel_brake_force_in_the_equations_of_motion():
+    state = State(vx=10.0)
+    brake = 2.0 * AC.mass
+    for _ in range(100):
+        state = rk4_step(state, Command(0.0, 0.0, 0.0, brake=brake), 0.01, P)
+    assert (10.0 - state.vx) == pytest.approx(2.0 + AC.rolling_resistance / AC.mass, rel=1e-6)
 
 
 @pytest.fixture(scope="module")
@@ -137,38 +136,46 @@ def undisturbed(straight_plan):
 
 def test_hold_on_a_straight(straight_plan, undisturbed):
     """Stops within 1 m of S, stands for the duration (one step), then arrives about the
-    duration (plus braking and re-accelerating) later than without the hold."""
+    duration (plus braking and re-accelerating) later than without the hold, never faster
+    than the plan."""
     stop, dwell = 700.0, 30.0
     mock = _mock(straight_plan, Disturbances(hold_s=stop, hold_duration=dwell))
-    positions = []
+    positions, after = [], []
     while not mock.arrived and mock.time < 400.0:
         mock.step()
         if mock.hold.held:
             positions.append((mock.state.x, mock.route_s))
+        elif mock.hold.released is not None:
+            after.append(mock.state.vx)
     out = mock.summary()
     assert abs(out["hold_stopped_at_m"] - stop) < 1.0
     assert abs(out["hold_released_s"] - out["hold_started_s"] - dwell) <= mock.dt + 1e-9
     assert len(positions) == pytest.approx(dwell / mock.dt, abs=1)
     assert np.ptp([p[0] for p in positions]) == 0.0  # on the brakes it does not move
+    assert max(after) <= straight_plan.v.max() + 0.05  # it does not race to catch up
+    # late by the hold, the braking (at least v / 2a: 7.7 s from 15.4 m/s at 1 m/s^2) and
+    # the re-acceleration, slow near the top speed where the motors' power bound leaves
+    # about 0.1 m/s^2 (measured: 27.3 s beyond the hold)
     late = out["travel_time_s"] - undisturbed["travel_time_s"]
-    assert dwell <= late <= dwell + 25.0
+    v_top = float(straight_plan.v.max())
+    assert dwell + v_top / (2 * HOLD_DECELERATION) <= late <= dwell + 35.0
     assert out["final_position_error_m"] < 5.0
     assert out["fuel_kg"] > undisturbed["fuel_kg"]  # the APU idles through the hold
 
 
 def test_hold_it_cannot_stop_for_in_time(straight_plan):
-    """Ordered 20 m ahead at speed: it brakes at once and stops as soon as it can, past S."""
+    """Ordered 20 m ahead at speed: it brakes at once, at the brakes' most, and stops past S."""
     mock = _mock(straight_plan)
     while mock.route_s < 500.0:
         mock.step()
-    speed = mock.state.vx
+    speed, s0 = mock.state.vx, mock.route_s
     mock.set_disturbances(Disturbances(hold_s=520.0, hold_duration=5.0))
     while not mock.hold.held:
         assert mock.time < 200.0
         mock.step()
-    # beyond S, and no further than braking with the motors' worst deceleration at speed
-    worst = StopProfile(P, MO.torque_max, 0.0).deceleration(speed)
-    assert 520.0 < mock.hold.stopped_at < 500.0 + speed**2 / (2 * worst)
+    hardest = speed**2 / (2 * (BRAKE_DECELERATION_MAX + AC.rolling_resistance / AC.mass))
+    assert s0 + hardest - 0.5 < mock.hold.stopped_at < s0 + hardest + 5.0
+    assert mock.hold.stopped_at > 520.0
     run_closed_loop(mock)
     assert mock.arrived
 

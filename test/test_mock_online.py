@@ -158,13 +158,30 @@ def test_hold_without_replanning_arrives_late():
         loop.spin_until(loop.arrived, what="arrival")
         planned = loop.nodes[0]._plan.summary["travel_time_s"]
         v = loop.values()
-        states = {kv.value for m in loop.got["status"] for kv in m.status[0].values
-                  if kv.key == "state"}
-        assert "held" in states
         assert float(v["hold_released_s"]) - float(v["hold_started_s"]) == pytest.approx(
             20.0, abs=0.011)
         assert abs(float(v["hold_stopped_at_m"]) - 300.0) < 1.0
         assert 20.0 <= float(v["travel_time_s"]) - planned <= 45.0
+    finally:
+        loop.close()
+
+
+def test_held_state_and_a_hold_ordered_by_parameter(km_plan):
+    """ros2 param set hold_s mid-run: the aircraft stops there and reports 'held'."""
+    loop = _loop(mock_overrides=[Parameter("time_scale", value=200.0)])
+    try:
+        header = Header(frame_id="map", stamp=loop.probe.get_clock().now().to_msg())
+        loop.publish("route", route_to_path(KM, "map", header.stamp))
+        _publish(loop, km_plan, header, loop.mock.sim_stamp())
+        loop.spin_until(lambda: loop.got["status"] and loop.values()["state"] == "driving",
+                        30, "driving")
+        assert loop.mock.set_parameters([Parameter("hold_duration", value=1e5),
+                                         Parameter("hold_s", value=150.0)])[0].successful
+        loop.spin_until(lambda: loop.values()["state"] == "held", 60, "held")
+        v = loop.values()
+        assert abs(float(v["hold_stopped_at_m"]) - 150.0) < 1.0
+        assert v["hold_state"] == "held" and v["hold_released_s"] == "None"
+        assert loop.got["status"][-1].status[0].level == DiagnosticStatus.OK
     finally:
         loop.close()
 

@@ -1,10 +1,12 @@
 """Disturbances of the mock aircraft: a hold ground control orders, a motor derating and a
 constant resistive force (issue 10). Plain numpy.
 
-A hold at route s = S brakes the aircraft to rest at S along the stopping profile of
-`StopProfile` (the speed from which it still stops in the distance left, at
-HOLD_DECELERATION or the share BRAKE_SHARE of what the motors give there, whichever is less),
-holds it on the wheel brakes for the duration, then lets it go on.
+A hold at route s = S stops the aircraft at S on its wheel brakes: it brakes along the
+stopping profile v = sqrt(2 a (S - s)) with a = HOLD_DECELERATION (a firm taxi stop; the
+e-taxi motors alone give far less at speed, where their power bound (12) caps the torque),
+from where that profile is slower than the plan; ordered too late, it brakes at
+BRAKE_DECELERATION_MAX and stops past S. It stands on the brakes for the duration, then goes
+on along the plan, which waits for it until it is back at the plan's speed there.
 """
 
 from __future__ import annotations
@@ -12,18 +14,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
 from ..errors import InputError
-from ..params import Params
-from .vehicle import V_CREEP
 
-HOLD_DECELERATION = 0.5  # m/s^2: the braking a hold asks for where the motors give it
-BRAKE_SHARE = 0.8  # of the motors' braking torque the profile uses; the rest is for feedback
-DECELERATION_FLOOR = 0.05  # m/s^2: the profile's least deceleration (a strong tailwind)
-HOLD_STOP_SPEED = 0.05  # m/s: braking for a hold, below this speed the brakes take over
-PROFILE_TOP_SPEED = 40.0  # m/s: the stopping profile's table ends here
-PROFILE_POINTS = 401
+HOLD_DECELERATION = 1.0  # m/s^2: the stopping profile of a hold
+BRAKE_DECELERATION_MAX = 2.5  # m/s^2: the wheel brakes' most (well inside mu g)
+HOLD_STOP_SPEED = 0.05  # m/s: braking for a hold, below this speed the brakes hold it
+RESUME_TOLERANCE = 0.2  # m/s: after a hold, back on the plan within this of its speed
 
 
 def _finite(name: str, value, lo: float | None = None, unit: str = "") -> float:
@@ -69,39 +65,14 @@ class Disturbances:
         return torque_max
 
 
-def braking_deceleration(v: np.ndarray, params: Params, torque_limit: float,
-                         resistive_force: float) -> np.ndarray:
-    """The deceleration (m/s^2) a hold brakes with at speed v (m/s): BRAKE_SHARE of both
-    motors' braking torque (eqs. 11-12 with the torque limit), rolling resistance and the
-    resistive force, capped at HOLD_DECELERATION, at least DECELERATION_FLOOR."""
-    ac, mo = params.aircraft, params.motor
-    omega = np.maximum(np.asarray(v, dtype=float), 1e-9) / ac.wheel_radius
-    torque = np.minimum(torque_limit, mo.power_max / omega)
-    force = (2.0 * BRAKE_SHARE * torque / ac.wheel_radius
-             + ac.rolling_resistance * np.tanh(np.asarray(v) / V_CREEP) + resistive_force)
-    return np.clip(force / ac.mass, DECELERATION_FLOOR, HOLD_DECELERATION)
-
-
-class StopProfile:
-    """The largest speed from which the aircraft still stops in a given distance."""
-
-    def __init__(self, params: Params, torque_limit: float, resistive_force: float):
-        self.v = np.linspace(0.0, PROFILE_TOP_SPEED, PROFILE_POINTS)
-        self.decel = braking_deceleration(self.v, params, torque_limit, resistive_force)
-        integrand = self.v / self.decel  # ds = v dv / a
-        self.d = np.concatenate([[0.0], np.cumsum(0.5 * (integrand[1:] + integrand[:-1])
-                                                  * np.diff(self.v))])
-
-    def speed(self, distance: float) -> float:
-        """m/s allowed with `distance` m to go (0 at or past the stop)."""
-        return 0.0 if distance <= 0 else float(np.interp(distance, self.d, self.v))
-
-    def deceleration(self, v: float) -> float:
-        return float(np.interp(v, self.v, self.decel))
+def stop_speed(distance: float) -> float:
+    """The stopping profile: m/s allowed with `distance` m to go (0 at or past the stop)."""
+    return math.sqrt(2.0 * HOLD_DECELERATION * distance) if distance > 0 else 0.0
 
 
 class Hold:
-    """One hold's progress: pending (driving or braking towards S), held (at rest), released."""
+    """One hold's progress: pending (driving or braking towards S), held (at rest on the
+    brakes), resuming (the plan waits for the aircraft to reach its speed), released."""
 
     def __init__(self, s_stop: float, duration: float):
         self.s_stop, self.duration = s_stop, duration

@@ -14,7 +14,15 @@ import numpy as np
 
 from ..params import Params
 from ..route.geometry import ProfilePath, SmoothPath
-from .disturbances import HOLD_STOP_SPEED, Disturbances, Hold, StopProfile
+from .disturbances import (
+    BRAKE_DECELERATION_MAX,
+    HOLD_DECELERATION,
+    HOLD_STOP_SPEED,
+    RESUME_TOLERANCE,
+    Disturbances,
+    Hold,
+    stop_speed,
+)
 from .vehicle import V_CREEP, Command, State, rk4_step
 
 ARRIVAL_DISTANCE = 0.5  # m before the path's end counts as arrived (a plan may end moving)
@@ -161,7 +169,7 @@ class MockAircraft:
         self.plans = 1
         self.disturbances = disturbances or Disturbances()
         self.hold = self._new_hold(self.disturbances)
-        self._limits: tuple[float, Params, StopProfile] | None = None
+        self._limits: tuple[float, Params] | None = None
 
     @staticmethod
     def _new_hold(d: Disturbances) -> Hold | None:
@@ -188,6 +196,8 @@ class MockAircraft:
         self.ref_start = self.time - min(max(t_offset, 0.0), self.reference.duration)
         self.end = _end(path)
         self.plans += 1
+        if self.hold is not None and self.hold.phase == "resuming":
+            self.hold.phase = "released"  # the new plan starts from the aircraft's state
 
     @property
     def arrived(self) -> bool:
@@ -207,15 +217,13 @@ class MockAircraft:
         """The motor torque bound now (N m): motor.torque_max, derated from derate_time."""
         return self.disturbances.torque_limit(self.time, self.params.motor.torque_max)
 
-    def _vehicle(self) -> tuple[Params, StopProfile]:
-        """The vehicle's parameters with the torque bound now, and its stopping profile."""
+    def _vehicle(self) -> Params:
+        """The vehicle's parameters with the torque bound now."""
         limit = self.torque_limit
         if self._limits is None or self._limits[0] != limit:
-            params = self.params if limit == self.params.motor.torque_max else \
-                self.params.replace("motor", torque_max=limit)
-            self._limits = (limit, params, StopProfile(params, limit,
-                                                       self.disturbances.resistive_force))
-        return self._limits[1], self._limits[2]
+            self._limits = (limit, self.params if limit == self.params.motor.torque_max
+                            else self.params.replace("motor", torque_max=limit))
+        return self._limits[1]
 
     def _steer(self, delta_ff: float, heading: float, cross: float, speed: float) -> float:
         g, st = self.gains, self.state
@@ -228,10 +236,14 @@ class MockAircraft:
         hold = self.hold
         if hold is not None and hold.held:
             return Command(0.0, 0.0, self.reference.at(self.reference.time_at(self.s))[4], True)
-        s_ref, v_ref, t_l, t_r, delta_ff = self.reference.at(self.ref_time)
         s, cross, heading = self.projector.project(st.x, st.y)
+        if hold is not None and hold.phase == "resuming":  # the plan waits for the aircraft
+            self.ref_start = self.time - self.reference.time_at(s)
+        s_ref, v_ref, t_l, t_r, delta_ff = self.reference.at(self.ref_time)
         self.s, self.cross_track, self.along_error = s, cross, s_ref - s
         speed = math.hypot(st.vx, st.vy)
+        if hold is not None and hold.phase == "resuming" and speed >= v_ref - RESUME_TOLERANCE:
+            hold.phase = "released"
         extra = ac.wheel_radius * ac.mass * (g.k_s * (s_ref - s) + g.k_v * (v_ref - speed))
         # no yaw-rate feedback on differential torque: in tight corners the planned yaw rate
         # is (kappa - beta') v, and pulling it toward kappa v fought the planned sideslip
@@ -243,25 +255,28 @@ class MockAircraft:
 
     def _brake_for(self, hold: Hold, cmd: Command, speed: float, heading: float,
                    cross: float) -> Command:
-        """The stopping profile's command where it asks for less torque than the plan's."""
+        """The stopping profile's command where it asks for less than the plan's: the
+        motors where it needs a push, else the wheel brakes (motors off)."""
         ac = self.params.aircraft
-        _, profile = self._vehicle()
-        v_cap = profile.speed(hold.s_stop - self.route_s)
-        accel = -profile.deceleration(v_cap) + BRAKE_GAIN * (v_cap - speed)
-        total = ac.wheel_radius * (ac.mass * accel + ac.rolling_resistance
-                                   * math.tanh(speed / V_CREEP) + self.disturbances.resistive_force)
-        hold.braking = total < cmd.torque_l + cmd.torque_r
+        v_cap = stop_speed(hold.s_stop - self.route_s)
+        accel = (-HOLD_DECELERATION if v_cap > 0 else 0.0) + BRAKE_GAIN * (v_cap - speed)
+        force = (ac.mass * accel + ac.rolling_resistance * math.tanh(speed / V_CREEP)
+                 + self.disturbances.resistive_force)  # N, from the motors (+) or brakes (-)
+        hold.braking = force * ac.wheel_radius < cmd.torque_l + cmd.torque_r
         if not hold.braking:
             return cmd
         # the plan's differential torque and steering where the aircraft is, not where the
         # plan would be by now
         _, _, t_l, t_r, delta_ff = self.reference.at(self.reference.time_at(self.s))
-        return Command(0.5 * (total + t_l - t_r), 0.5 * (total - t_l + t_r),
-                       self._steer(delta_ff, heading, cross, speed))
+        steer = self._steer(delta_ff, heading, cross, speed)
+        if force < 0:
+            return Command(0.0, 0.0, steer, brake=min(-force, ac.mass * BRAKE_DECELERATION_MAX))
+        push = force * ac.wheel_radius
+        return Command(0.5 * (push + t_l - t_r), 0.5 * (push - t_l + t_r), steer)
 
     def _release(self) -> None:
-        """The hold ends: the plan waits for the aircraft (its s = the aircraft's s now)."""
-        self.hold.phase, self.hold.released = "released", self.time
+        """Off the brakes: the plan waits for the aircraft until it is back at its speed."""
+        self.hold.phase, self.hold.released = "resuming", self.time
         self.ref_start = self.time - self.reference.time_at(self.s)
 
     def _update_hold(self) -> None:
@@ -276,8 +291,7 @@ class MockAircraft:
     def step(self) -> None:
         """One control and integration step of 1/rate_hz seconds."""
         cmd = self.command()
-        params, _ = self._vehicle()
-        self.state = rk4_step(self.state, cmd, self.dt, params,
+        self.state = rk4_step(self.state, cmd, self.dt, self._vehicle(),
                               self.disturbances.resistive_force)
         self.time += self.dt
         self.max_temperature = [max(self.max_temperature[0], self.state.theta_l),

@@ -42,6 +42,7 @@ class Command:
     torque_r: float  # N m, requested
     steering: float  # rad, nose-gear angle delta
     parked: bool = False  # wheel brakes hold the aircraft at rest (motors off)
+    brake: float = 0.0  # N >= 0, wheel-brake force against the motion (a hold's stop)
 
 
 def limit_torque(torque: float, omega: float, params: Params) -> float:
@@ -92,8 +93,9 @@ def derivatives(s: tuple, cmd: Command, params: Params, resistive_force: float =
     f_yl = _sat(ac.main_cornering_stiffness * alpha_l, ac.main_force_max)
     f_yr = _sat(ac.main_cornering_stiffness * alpha_r, ac.main_force_max)
     f_roll = ac.rolling_resistance * math.tanh(vx / V_CREEP)
+    f_brake = cmd.brake * math.tanh(vx / V_CREEP)  # fades in at creep speed, as F_r
     fx = (-f_cf * math.sin(delta) + (t_l + t_r) / ac.wheel_radius - f_roll  # eq. (1)
-          - resistive_force)
+          - resistive_force - f_brake)
     fy = f_yl + f_yr + f_cf * math.cos(delta)  # eq. (2)
     mz = (ac.nose_gear_x * f_cf * math.cos(delta)  # eq. (3)
           + ac.half_track * (t_r - t_l) / ac.wheel_radius - ac.main_gear_x * (f_yl + f_yr))
