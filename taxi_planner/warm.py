@@ -3,12 +3,12 @@
 A replan of the rest of a route (plan.plan_route with `warm`) starts the sequential convex
 loop (plan.solve_sequential) from the previous plan instead of the cold first guess: its
 node speeds b (the power tangents of eq. (12) and the interval-time tangents of the limit
-rows), accelerations, sideslip beta (the trust region's centre and the main-gear
-linearisation), nose-gear force (the steering angle (4) linearisation), whether the
-temperature rows (13) are on, and its reversal rows. Everything is mapped onto the new grid
-by the arc length s (m of the route): the new grid covers [s0, end], the previous one may
-start earlier. The seed is only a linearisation point: the solves, and the tests that
-accept their answer, are those of a cold start.
+rows; the accelerations follow from b by eq. (18)), sideslip beta (the trust region's centre
+and the main-gear linearisation), nose-gear force (the steering angle (4) linearisation),
+whether the temperature rows (13) are on, and its reversal rows. Everything is mapped onto
+the new grid by the arc length s (m of the route): the new grid covers [s0, end], the
+previous one may start earlier. The seed is only a linearisation point: the solves, and the
+tests that accept their answer, are those of a cold start.
 """
 
 from __future__ import annotations
