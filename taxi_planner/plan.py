@@ -50,6 +50,9 @@ STALL_AFTER = 8  # a converged iterate that still needs limit slack from here on
 ELASTIC_WEIGHT = 100.0  # per unit of bound violation, in the scaled objective (about 1)
 SLACK_TOL = 1e-6  # a sideslip plan is accepted only with slack below this
 LIMIT_TOL = 1e-3  # relative: temperature (of its rise), steering and jerk limits, exactly
+# kg: drive fuel recomputed vs the solver's, absolutely, for a plan that hardly drives (a
+# replan that coasts to the end: 1e-8 kg against 2e-8 kg from the epigraph's tolerance)
+DRIVE_FUEL_ATOL = 1e-6
 # solved: optimal, or Clarabel's AlmostSolved at its reduced tolerances (a 5e-5 gap, within
 # SEQ_TOL; cvxpy_backend.SOLVER_OPTS); either way the answer is verified independently (verify)
 SOLVED = ("optimal", "optimal_inaccurate")
@@ -564,7 +567,8 @@ def verify(plan: Plan, sol, start_acceleration: float | None = None) -> None:
                         f"the start state's {start_acceleration:.4g} m/s^2")
     if not _close(s["travel_time_s"], sol.travel_time):
         problems.append(f"time {s['travel_time_s']:.4f} s vs solver {sol.travel_time:.4f} s")
-    if plan.epsilon < 1 and not _close(s["fuel_drive_kg"], sol.drive_fuel, 1e-3):
+    if plan.epsilon < 1 and not _close(s["fuel_drive_kg"], sol.drive_fuel, 1e-3) and abs(
+            s["fuel_drive_kg"] - sol.drive_fuel) > DRIVE_FUEL_ATOL:
         problems.append(f"drive fuel {s['fuel_drive_kg']:.5f} vs solver {sol.drive_fuel:.5f} kg")
     if plan.heat_limit is not None:
         for side, solver_heat in zip(("left", "right"), sol.heat):

@@ -155,3 +155,14 @@ def test_seed_maps_the_previous_plan_by_s(base):
         # the rows at the new grid's interior nodes (beyond s0: the others are behind)
         assert kept == {(inner[s] - 1, d) for s, d in rows if s in inner}
         assert any(s <= later.s[0] for s, _ in rows) and 0 < len(kept) < len(rows)
+
+
+def test_a_replan_that_coasts_to_the_end_plans(base):
+    """Near the end the rest of the route is coasting: the drive fuel is about 1e-8 kg, and
+    the recomputed and solver's values agree within plan.DRIVE_FUEL_ATOL, not relatively."""
+    start = state_at(base, 0.95)
+    cold = plan_route(ROUTE, Params(), start=start)
+    warm = plan_route(ROUTE, Params(), start=start, warm=base)
+    assert cold.summary["fuel_drive_kg"] < 1e-6
+    assert warm.summary["warm_start"] is True and warm.summary["iterations"] == 2
+    assert warm.summary["fuel_kg"] == pytest.approx(cold.summary["fuel_kg"], rel=RTOL)
