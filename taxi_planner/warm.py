@@ -50,9 +50,9 @@ class Seed:
 
     b: m^2/s^2 per node, as mapped (plan.solve_sequential clips it to the grid's limits and
     boundary conditions); beta: rad per node; nose_force: N per interval; hottest: degC, the
-    previous plan's hottest motor temperature (the temperature rows are on from the first
-    solve if it came close to the limit); reversal: the rows against reversals of F_yf and
-    T_r - T_l, in the new grid's steps.
+    previous plan's hottest motor temperature over the new grid's nodes (the temperature
+    rows are on from the first solve if it came close to the limit); reversal: the rows
+    against reversals of F_yf and T_r - T_l, in the new grid's steps.
     """
 
     b: np.ndarray
@@ -85,8 +85,8 @@ def seed_from_plan(previous: PreviousPlan, grid: Grid) -> Seed:
                 beta=np.interp(grid.s, old, previous.sideslip),
                 nose_force=np.interp(midpoints(grid.s), midpoints(old),
                                      previous.nose_gear_force[:-1]),
-                hottest=float(max(previous.temperature_left.max(),
-                                  previous.temperature_right.max())),
+                hottest=float(np.interp(grid.s, old, np.maximum(
+                    previous.temperature_left, previous.temperature_right)).max()),
                 reversal=tuple(_map_rows(rows, grid.s) for rows in previous.reversal_rows))
 
 

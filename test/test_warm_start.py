@@ -141,7 +141,8 @@ def test_seed_maps_the_previous_plan_by_s(base):
     np.testing.assert_allclose(same.b, base.v**2)
     np.testing.assert_allclose(same.beta, base.sideslip)
     np.testing.assert_allclose(same.nose_force, base.held("nose_gear_force"))
-    assert same.hottest == max(base.temperature_left.max(), base.temperature_right.max())
+    hottest = np.maximum(base.temperature_left, base.temperature_right)
+    assert same.hottest == hottest.max()
     steps = [{(k - 1, d) for s, d in rows for k in [int(np.argmin(np.abs(base.grid.s - s)))]}
              for rows in base.reversal_rows]
     assert any(steps) and list(same.reversal) == steps
@@ -150,6 +151,7 @@ def test_seed_maps_the_previous_plan_by_s(base):
     later = plan_route(ROUTE, Params(), start=state_at(base, 0.5)).grid
     seed = seed_from_plan(base, later)
     np.testing.assert_allclose(seed.b, np.interp(later.s, base.grid.s, base.v**2))
+    assert seed.hottest == np.interp(later.s, base.grid.s, hottest).max()
     inner = {float(s): k for k, s in enumerate(later.s) if 0 < k < later.n_points - 1}
     for kept, rows in zip(seed.reversal, base.reversal_rows):
         # the rows at the new grid's interior nodes (beyond s0: the others are behind)
