@@ -3,12 +3,12 @@
 A replan of the rest of a route (plan.plan_route with `warm`) starts the sequential convex
 loop (plan.solve_sequential) from the previous plan instead of the cold first guess: its
 node speeds b (the power tangents of eq. (12) and the interval-time tangents of the limit
-rows), accelerations, sideslip beta (the trust region's centre and the main-gear
-linearisation), nose-gear force (the steering angle (4) linearisation), whether the
-temperature rows (13) are on, and its reversal rows. Everything is mapped onto the new grid
-by the arc length s (m of the route): the new grid covers [s0, end], the previous one may
-start earlier. The seed is only a linearisation point: the solves, and the tests that
-accept their answer, are those of a cold start.
+rows; the accelerations follow from b by eq. (18)), sideslip beta (the trust region's centre
+and the main-gear linearisation), nose-gear force (the steering angle (4) linearisation),
+whether the temperature rows (13) are on, and its reversal rows. Everything is mapped onto
+the new grid by the arc length s (m of the route): the new grid covers [s0, end], the
+previous one may start earlier. The seed is only a linearisation point: the solves, and the
+tests that accept their answer, are those of a cold start.
 """
 
 from __future__ import annotations
@@ -50,9 +50,9 @@ class Seed:
 
     b: m^2/s^2 per node, as mapped (plan.solve_sequential clips it to the grid's limits and
     boundary conditions); beta: rad per node; nose_force: N per interval; hottest: degC, the
-    previous plan's hottest motor temperature (the temperature rows are on from the first
-    solve if it came close to the limit); reversal: the rows against reversals of F_yf and
-    T_r - T_l, in the new grid's steps.
+    previous plan's hottest motor temperature over the new grid's nodes (the temperature
+    rows are on from the first solve if it came close to the limit); reversal: the rows
+    against reversals of F_yf and T_r - T_l, in the new grid's steps.
     """
 
     b: np.ndarray
@@ -85,8 +85,8 @@ def seed_from_plan(previous: PreviousPlan, grid: Grid) -> Seed:
                 beta=np.interp(grid.s, old, previous.sideslip),
                 nose_force=np.interp(midpoints(grid.s), midpoints(old),
                                      previous.nose_gear_force[:-1]),
-                hottest=float(max(previous.temperature_left.max(),
-                                  previous.temperature_right.max())),
+                hottest=float(np.interp(grid.s, old, np.maximum(
+                    previous.temperature_left, previous.temperature_right)).max()),
                 reversal=tuple(_map_rows(rows, grid.s) for rows in previous.reversal_rows))
 
 

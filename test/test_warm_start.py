@@ -141,7 +141,8 @@ def test_seed_maps_the_previous_plan_by_s(base):
     np.testing.assert_allclose(same.b, base.v**2)
     np.testing.assert_allclose(same.beta, base.sideslip)
     np.testing.assert_allclose(same.nose_force, base.held("nose_gear_force"))
-    assert same.hottest == max(base.temperature_left.max(), base.temperature_right.max())
+    hottest = np.maximum(base.temperature_left, base.temperature_right)
+    assert same.hottest == hottest.max()
     steps = [{(k - 1, d) for s, d in rows for k in [int(np.argmin(np.abs(base.grid.s - s)))]}
              for rows in base.reversal_rows]
     assert any(steps) and list(same.reversal) == steps
@@ -150,8 +151,20 @@ def test_seed_maps_the_previous_plan_by_s(base):
     later = plan_route(ROUTE, Params(), start=state_at(base, 0.5)).grid
     seed = seed_from_plan(base, later)
     np.testing.assert_allclose(seed.b, np.interp(later.s, base.grid.s, base.v**2))
+    assert seed.hottest == np.interp(later.s, base.grid.s, hottest).max()
     inner = {float(s): k for k, s in enumerate(later.s) if 0 < k < later.n_points - 1}
     for kept, rows in zip(seed.reversal, base.reversal_rows):
         # the rows at the new grid's interior nodes (beyond s0: the others are behind)
         assert kept == {(inner[s] - 1, d) for s, d in rows if s in inner}
         assert any(s <= later.s[0] for s, _ in rows) and 0 < len(kept) < len(rows)
+
+
+def test_a_replan_that_coasts_to_the_end_plans(base):
+    """Near the end the rest of the route is coasting: the drive fuel is about 1e-8 kg, and
+    the recomputed and solver's values agree within plan.DRIVE_FUEL_ATOL, not relatively."""
+    start = state_at(base, 0.95)
+    cold = plan_route(ROUTE, Params(), start=start)
+    warm = plan_route(ROUTE, Params(), start=start, warm=base)
+    assert cold.summary["fuel_drive_kg"] < 1e-6
+    assert warm.summary["warm_start"] is True and warm.summary["iterations"] == 2
+    assert warm.summary["fuel_kg"] == pytest.approx(cold.summary["fuel_kg"], rel=RTOL)
