@@ -122,6 +122,7 @@ class PlannerNode(LifecycleNode):
         self._last_check = -math.inf  # s (node clock) of the last replan check
         self._replans = 0
         self._late: str | None = None  # why the route's deadlines can no longer be met
+        self._clock_wait = False  # a route waits for the simulated clock to start
         self._since = 0.0  # time.monotonic() of the route or change being planned
         self._params: Params | None = None  # the parameters of the current route's plan
         self._plan: Plan | None = None
@@ -303,10 +304,15 @@ class PlannerNode(LifecycleNode):
         self._solver.cancel()
         self._plan, self._params, self._job, self._late = None, self.params(), {}, None
         self._clear_outputs(header)
+        start_ns = self._now_ns()
+        if start_ns == 0:  # use_sim_time and no /clock yet: plan once the clock runs
+            self._clock_wait = True
+            self._publish_status(header, "planning", "waiting for the clock (use_sim_time)")
+            return
+        self._clock_wait = False
         try:
             self._route_input, self._deadline_ns = path_to_route(
                 self._route, self.get_parameter("frame_id").value)
-            start_ns = self._now_ns()
             arrive = self._arrive_by(start_ns, drop_past=False)
             if arrive is not None and np.any(arrive <= 0):
                 k = int(np.flatnonzero(arrive <= 0)[0])
@@ -320,8 +326,9 @@ class PlannerNode(LifecycleNode):
         self._solver.start(route, self._params,
                            start=StartState(s=start_s) if start_s > 0 else None)
         self._publish_status(header, "planning", "planning")
+        due = "" if arrive is None else f", last deadline in {np.nanmax(arrive):.1f} s"
         self.get_logger().info(f"planning the route stamped {stamp_text(header.stamp)} "
-                               f"({len(self._route.poses)} poses)")
+                               f"({len(self._route.poses)} poses{due})")
 
     # replanning --------------------------------------------------------------------------
     def _measured(self):
@@ -389,6 +396,8 @@ class PlannerNode(LifecycleNode):
     def _poll(self) -> None:
         if self._solver is None or not self._active:
             return
+        if self._clock_wait and self._now_ns() != 0:
+            self._start_plan()
         outcome = self._solver.poll()
         if outcome is None:
             return
