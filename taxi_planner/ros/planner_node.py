@@ -73,6 +73,7 @@ REPLANNING = ("replan_period", "replan_time_tolerance", "replan_distance_toleran
 # own) neither triggers nor seeds a replan
 ODOM_FRESH = 2.0
 END_MARGIN = 2.0  # m before the route's end: no replan that close
+STANDING = 0.05  # m/s: slower is standing still
 ROUTE_INPUT = ("frame_id", "start_s")  # changing these re-reads the route
 LEVEL = {"planning": DiagnosticStatus.OK, "planned": DiagnosticStatus.OK,
          "replanning": DiagnosticStatus.OK, "replanned": DiagnosticStatus.OK,
@@ -351,7 +352,9 @@ class PlannerNode(LifecycleNode):
         measured = self._measured()
         if measured is None:
             return
-        t, s, _, stamp = measured
+        t, s, speed, stamp = measured
+        if self._standing_at_start(s, speed):
+            return  # held where the served plan starts from rest: it runs once the aircraft moves
         tol = Tolerances(self.get_parameter("replan_time_tolerance").value,
                          self.get_parameter("replan_distance_tolerance").value)
         arrive = None if self._late else self._arrive_by(self._start_ns, drop_past=True)
@@ -360,6 +363,14 @@ class PlannerNode(LifecycleNode):
         reason = replan_reason(self._plan, t, s, tol, last)
         if reason is not None:
             self._replan_now(reason)
+
+    def _standing_at_start(self, s: float, speed: float) -> bool:
+        """The aircraft stands (< STANDING m/s) where the served plan starts from rest: a
+        replan would give the same plan, later. (The plan waits for it, as a held aircraft
+        does; the first check after it moves replans if it must.)"""
+        start = self._plan.start
+        return (speed < STANDING and start is not None and (start.speed or 0.0) < STANDING
+                and abs(s - start.s) < 0.5)
 
     def _replan_now(self, reason: str) -> bool:
         """Replan the rest of the route from the measured state; False if the aircraft is not
@@ -377,7 +388,7 @@ class PlannerNode(LifecycleNode):
             return False  # arrived, or not yet moving on its first plan: plan from the start
         params = self.params()
         if self._temperature:  # the motors as they are, the hotter side for both
-            params = params.replace("motor", start_temperature=max(self._temperature.values()))
+            params = params.replace("motor", initial_temperature=max(self._temperature.values()))
         start = start_state(self._plan, t, s, speed)
         arrive = self._arrive_by(stamp, drop_past=True)
         if self._late is not None:  # the deadline is lost: arrive as early as possible
