@@ -148,6 +148,26 @@ def test_a_new_plan_of_the_same_route_is_continued(km_plan):
         loop.close()
 
 
+def test_a_plan_of_a_new_route_restarts(km_plan):
+    loop = _loop(mock_overrides=[Parameter("time_scale", value=200.0)])
+    try:
+        a = Header(frame_id="map", stamp=loop.probe.get_clock().now().to_msg())
+        loop.publish("route", route_to_path(KM, "map", a.stamp))
+        _publish(loop, km_plan, a, loop.mock.sim_stamp())
+        loop.spin_until(lambda: loop.got["status"] and float(
+            loop.values().get("along_track_s_m", 0)) > 200, 60, "s > 200 m")
+        before = loop.mock.mock
+        b = Header(frame_id="map", stamp=loop.probe.get_clock().now().to_msg())
+        loop.publish("route", route_to_path(KM, "map", b.stamp))
+        _publish(loop, km_plan, b, loop.mock.sim_stamp())
+        loop.spin_until(lambda: loop.mock._driving.stamp == b.stamp, 30, "the new plan")
+        after = loop.mock.mock
+        assert after is not before and after.plans == 1
+        assert after.time < before.time and after.route_s < before.route_s - 100.0
+    finally:
+        loop.close()
+
+
 def test_hold_without_replanning_arrives_late():
     """The planner plans once; ground control holds the aircraft 20 s at s = 300 m."""
     loop = _loop(planner_overrides=[], mock_overrides=[

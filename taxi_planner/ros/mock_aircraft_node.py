@@ -25,8 +25,10 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.node import Node
-from rosgraph_msgs.msg import Clock
+from rosgraph_msgs.msg import Clock as ClockMessage
 from sensor_msgs.msg import Temperature
 from std_msgs.msg import ColorRGBA, Float64, Header
 from trajectory_msgs.msg import JointTrajectory
@@ -117,7 +119,7 @@ class MockAircraftNode(Node):
         self.pub_fuel = self.create_publisher(Float64, "fuel_used", 10)
         self.pub_status = self.create_publisher(DiagnosticArray, "tracking_status", LATCHED)
         self.pub_marker = self.create_publisher(Marker, "aircraft_marker", 10)
-        self.pub_clock = self.create_publisher(Clock, "/clock", 10)
+        self.pub_clock = self.create_publisher(ClockMessage, "/clock", 10)
         self.route_header = None  # the current route's header, once one was seen
         self.profile: Path | None = None
         self.setpoints: JointTrajectory | None = None
@@ -131,7 +133,8 @@ class MockAircraftNode(Node):
         self._epoch_ns = time.time_ns()  # simulated time starts at the wall clock's
         self._sim_s = 0.0  # simulated seconds since _epoch_ns
         self._run_start_ns = self._epoch_ns
-        self.create_timer(TICK, self._tick)
+        # the steady clock: this node makes the simulated time, whatever use_sim_time says
+        self.create_timer(TICK, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     # parameters --------------------------------------------------------------------------
     def _disturbance_values(self, changes=()) -> dict:
@@ -290,7 +293,7 @@ class MockAircraftNode(Node):
 
     def _publish_clock(self) -> None:
         if self.get_parameter("publish_clock").value:
-            self.pub_clock.publish(Clock(clock=self.sim_stamp()))
+            self.pub_clock.publish(ClockMessage(clock=self.sim_stamp()))
 
     def _publish(self, mock: MockAircraft) -> None:
         st, now = mock.state, self.sim_stamp()
