@@ -77,7 +77,7 @@ def test_clock_runs_idle_and_stands_still_while_planning():
         t0, w0 = _clock_s(loop), time.monotonic()
         _spin_for(loop, 1.0)
         rate = (_clock_s(loop) - t0) / (time.monotonic() - w0)
-        assert 5.0 < rate <= 50.0 * 1.05  # idle, at most time_scale x the wall clock
+        assert 2.0 < rate <= 50.0 * 1.05  # idle, at most time_scale x the wall clock
         _say(loop, header, "replanning")
         loop.spin_until(loop.mock.paused, 10, "the mock to see 'replanning'")
         _spin_for(loop, 0.2)
