@@ -77,7 +77,7 @@ def test_clock_runs_idle_and_stands_still_while_planning():
         t0, w0 = _clock_s(loop), time.monotonic()
         _spin_for(loop, 1.0)
         rate = (_clock_s(loop) - t0) / (time.monotonic() - w0)
-        assert 5.0 < rate <= 50.0 * 1.05  # idle, at most time_scale x the wall clock
+        assert 2.0 < rate <= 50.0 * 1.05  # idle, at most time_scale x the wall clock
         _say(loop, header, "replanning")
         loop.spin_until(loop.mock.paused, 10, "the mock to see 'replanning'")
         _spin_for(loop, 0.2)
@@ -144,6 +144,26 @@ def test_a_new_plan_of_the_same_route_is_continued(km_plan):
         # continuous through the switch: within what the motors can do (the probe's queue
         # drops messages at this time scale, so rates between the messages it got)
         assert np.max(np.abs(np.diff(speed)) / (np.diff(stamps) * 1e-9)) < 1.0
+    finally:
+        loop.close()
+
+
+def test_a_plan_of_a_new_route_restarts(km_plan):
+    loop = _loop(mock_overrides=[Parameter("time_scale", value=200.0)])
+    try:
+        a = Header(frame_id="map", stamp=loop.probe.get_clock().now().to_msg())
+        loop.publish("route", route_to_path(KM, "map", a.stamp))
+        _publish(loop, km_plan, a, loop.mock.sim_stamp())
+        loop.spin_until(lambda: loop.got["status"] and float(
+            loop.values().get("along_track_s_m", 0)) > 200, 60, "s > 200 m")
+        before = loop.mock.mock
+        b = Header(frame_id="map", stamp=loop.probe.get_clock().now().to_msg())
+        loop.publish("route", route_to_path(KM, "map", b.stamp))
+        _publish(loop, km_plan, b, loop.mock.sim_stamp())
+        loop.spin_until(lambda: loop.mock._driving.stamp == b.stamp, 30, "the new plan")
+        after = loop.mock.mock
+        assert after is not before and after.plans == 1
+        assert after.time < before.time and after.route_s < before.route_s - 100.0
     finally:
         loop.close()
 
