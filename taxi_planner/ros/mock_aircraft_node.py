@@ -2,9 +2,10 @@
 
 Follows the geometry the planner published (`speed_profile`: x, y and heading per grid pose)
 with the `setpoints` of the same plan (setpoints.header.stamp equals the stamp of the first
-speed_profile pose). A plan for the route it is driving continues from the aircraft's state
-(indexed at sim time - setpoints.header.stamp); a plan for another route, or any plan while
-idle or arrived, restarts the run from the path's start. Reports ERROR in `tracking_status`
+speed_profile pose). A plan for the route it is driving, or one that starts where the aircraft is
+(a replan of a route republished with new deadlines), continues from the aircraft's state
+(indexed at sim time - setpoints.header.stamp); another plan, or any plan while idle or
+arrived, restarts the run from the path's start. Reports ERROR in `tracking_status`
 when the cross-track error exceeds `max_cross_track_error`, or when the plan is not for the
 current `route` (its speed_profile header differs) for longer than MISMATCH_GRACE.
 
@@ -44,6 +45,7 @@ from .runner import run_node
 SECTIONS = ("aircraft", "motor", "apu")  # the vehicle; the path comes from the planner
 TICK = 0.02  # s of wall time per timer tick
 TICK_BUDGET = 0.2  # s: the most wall time one tick may simulate, so the executor stays live
+CONTINUE_DISTANCE = 10.0  # m: a plan starting this close to the aircraft continues its run
 MISMATCH_GRACE = 0.5  # s of wall time a plan may lag a new route before it is an ERROR
 STATUS_NAME = "mock_aircraft: tracking"
 PLANNING = ("planning", "replanning")  # plan_status states during which the world may wait
@@ -62,6 +64,13 @@ DISTURBANCES = {  # parameter: (default, description)
 def _range(lo, hi, text):
     return ParameterDescriptor(description=text, floating_point_range=[
         FloatingPointRange(from_value=lo, to_value=hi)])
+
+
+def _starts_at(profile: Path, mock: MockAircraft) -> bool:
+    """The plan starts where the aircraft is (a replan of a route republished with new
+    deadlines), within CONTINUE_DISTANCE."""
+    p = profile.poses[0].pose.position
+    return math.hypot(p.x - mock.state.x, p.y - mock.state.y) <= CONTINUE_DISTANCE
 
 
 def _same_header(a, b) -> bool:
@@ -215,8 +224,8 @@ class MockAircraftNode(Node):
             self._idle(f"unusable plan: {exc}", DiagnosticStatus.ERROR)
             return
         mock = self.mock
-        if mock is not None and not mock.arrived and self._driving is not None \
-                and _same_header(prof.header, self._driving):
+        if mock is not None and not mock.arrived and self._driving is not None and (
+                _same_header(prof.header, self._driving) or _starts_at(prof, mock)):
             offset = (self.sim_nanoseconds() - stamp) * 1e-9
             if not -STAMP_SKEW <= offset <= reference.duration:
                 self.get_logger().warning(
