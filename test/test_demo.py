@@ -28,23 +28,7 @@ def test_demo_bad_route_exits_2(capsys):
     assert err.startswith("error: missing.csv") and "Traceback" not in err
 
 
-@pytest.fixture
-def planner_polls_on_the_steady_clock(monkeypatch):
-    """The demo's online options put the planner on the mock's simulated clock, which stands
-    still while it plans; its poll timer must run on the steady clock (the planner node's
-    side of the contract, until its replanning branch is merged)."""
-    from rclpy.clock import Clock, ClockType
-
-    from taxi_planner.ros.planner_node import PlannerNode
-
-    steady = Clock(clock_type=ClockType.STEADY_TIME)
-    create = PlannerNode.create_timer
-    monkeypatch.setattr(PlannerNode, "create_timer",
-                        lambda self, period, callback, **kw: create(self, period, callback,
-                                                                    clock=steady))
-
-
-def test_demo_hold_without_replanning(tmp_path, capsys, planner_polls_on_the_steady_clock):
+def test_demo_hold_without_replanning(tmp_path, capsys):
     """A 45 s hold at s = 600 m, no replanning: about 45 s late (plus braking and
     re-accelerating); the deadline is reported against the arrival on the simulated clock."""
     out = tmp_path / "demo.json"

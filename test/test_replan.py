@@ -102,9 +102,12 @@ def test_start_state_from_the_measurement(plan):
     assert rest.acceleration is None and rest.speed == 0.1
 
 
-def _path(points, stamps, header_stamp=Time(sec=100)) -> Path:
+HEAD = Time(sec=100)  # the route's header stamp
+
+
+def _path(points, stamps) -> Path:
     msg = Path()
-    msg.header.frame_id, msg.header.stamp = "map", header_stamp
+    msg.header.frame_id, msg.header.stamp = "map", HEAD
     for (x, y), stamp in zip(points, stamps):
         pose = PoseStamped()
         pose.header.frame_id, pose.header.stamp = "map", stamp
@@ -114,9 +117,8 @@ def _path(points, stamps, header_stamp=Time(sec=100)) -> Path:
 
 
 def test_path_stamps_are_deadlines_and_repeated_poses_stops():
-    head = Time(sec=100)
     points = [(0, 0), (400, 0), (400, 0), (400, 300), (700, 300)]
-    stamps = [head, Time(sec=200), Time(sec=230, nanosec=500_000_000), Time(), Time(sec=700)]
+    stamps = [HEAD, Time(sec=200), Time(sec=230, nanosec=500_000_000), Time(), Time(sec=700)]
     route, deadline = path_to_route(_path(points, stamps), "map")
     assert route.x.tolist() == [0, 400, 400, 700] and route.y.tolist() == [0, 0, 300, 300]
     assert route.dwell.tolist() == [0.0, 30.5, 0.0, 0.0]
@@ -125,8 +127,7 @@ def test_path_stamps_are_deadlines_and_repeated_poses_stops():
 
 
 def test_path_without_stamps_has_no_deadlines_or_stops():
-    head = Time(sec=100)
-    route, deadline = path_to_route(_path([(0, 0), (10, 0), (10, 0), (20, 0)], [head] * 4),
+    route, deadline = path_to_route(_path([(0, 0), (10, 0), (10, 0), (20, 0)], [HEAD] * 4),
                                     "map")
     assert route.dwell is None and route.x.tolist() == [0, 10, 20]
     assert not deadline.any()
