@@ -17,6 +17,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
+from trajectory_msgs.msg import JointTrajectory
 
 from ..apps.support import OneLineArgumentParser, report, write_json
 from ..errors import InfeasibleError, InputError
@@ -104,8 +105,21 @@ def run_demo(route: str = "reference", epsilon: float | None = None,
         probe = rclpy.create_node("taxi_demo", context=ctx)
         nodes.append(probe)
         got: dict = {}
-        probe.create_subscription(DiagnosticArray, "plan_status",
-                                  lambda m: got.__setitem__("plan", m), LATCHED)
+        replans: list[dict] = []  # the values of each replanned status
+        plans: list[dict] = []  # per setpoints message: its start and peak motor torque
+
+        def on_status(msg: DiagnosticArray) -> None:
+            got["plan"] = msg
+            if _values(msg).get("state") == "replanned":
+                replans.append(_values(msg))
+
+        def on_setpoints(msg: JointTrajectory) -> None:
+            if msg.points:
+                plans.append({"stamp_ns": to_nanoseconds(msg.header.stamp), "peak_torque_nm":
+                              max(abs(e) for p in msg.points for e in p.effort[1:3])})
+
+        probe.create_subscription(DiagnosticArray, "plan_status", on_status, LATCHED)
+        probe.create_subscription(JointTrajectory, "setpoints", on_setpoints, LATCHED)
         probe.create_subscription(DiagnosticArray, "tracking_status",
                                   lambda m: got.__setitem__("track", m), LATCHED)
         for node in nodes:
@@ -116,7 +130,8 @@ def run_demo(route: str = "reference", epsilon: float | None = None,
         while True:
             executor.spin_once(timeout_sec=0.05)
             plan = got.get("plan")
-            if plan is not None and plan.status[0].level == DiagnosticStatus.ERROR:
+            if plan is not None and plan.status[0].level == DiagnosticStatus.ERROR and not \
+                    plan.status[0].message.startswith("replan failed"):  # else the plan stays
                 reason = plan.status[0].message
                 raise (InfeasibleError if reason.startswith("infeasible") else InputError)(reason)
             track = got.get("track")
@@ -143,7 +158,15 @@ def run_demo(route: str = "reference", epsilon: float | None = None,
         planned, executed = _values(got["plan"]), _values(got["track"])
         arrival = (_stamp_ns(executed["run_started_stamp"]) - to_nanoseconds(
             publisher.message.header.stamp)) * 1e-9 + _num(executed["travel_time_s"])
+        route_ns = to_nanoseconds(publisher.message.header.stamp)
         return {
+            "replans": [{"reason": r["reason"], "start_s_m": _num(r["start_s_m"]),
+                         "speed_jump_mps": _num(r["speed_jump_mps"]),
+                         "latency_ms": _num(r["latency_ms"]),
+                         "solve_time_ms": _num(r["solve_time_ms"]),
+                         "deadline": r.get("deadline")} for r in replans],
+            "plans": [{"start_s": (p["stamp_ns"] - route_ns) * 1e-9,
+                       "peak_torque_nm": p["peak_torque_nm"]} for p in plans],
             "planned": {"travel_time_s": _num(planned["travel_time_s"]),
                         "fuel_kg": _num(planned["fuel_kg"])},
             "deadline_s": arrive_by,
