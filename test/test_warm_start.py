@@ -168,3 +168,18 @@ def test_a_replan_that_coasts_to_the_end_plans(base):
     assert cold.summary["fuel_drive_kg"] < 1e-6
     assert warm.summary["warm_start"] is True and warm.summary["iterations"] == 2
     assert warm.summary["fuel_kg"] == pytest.approx(cold.summary["fuel_kg"], rel=RTOL)
+
+
+def test_warm_replan_from_a_hold_off_the_plan(base):
+    """Held by ground control mid-route: the aircraft stands at s = half the route, where the
+    previous plan drives. The seed then jumps from rest to the plan's speeds; the loop still
+    settles warm, in fewer solves than cold, on the cold replan's answer."""
+    start = StartState(0.5 * base.grid.s[-1], 0.0, 0.0)
+    cold = plan_route(ROUTE, Params(), start=start)
+    warm = plan_route(ROUTE, Params(), start=start, warm=base)
+    assert np.interp(start.s, base.grid.s, base.v) > 3.0
+    assert warm.summary["warm_start"] is True
+    assert warm.summary["iterations"] < cold.summary["iterations"]
+    assert warm.v[0] == 0.0
+    for key in ("travel_time_s", "fuel_kg"):
+        assert warm.summary[key] == pytest.approx(cold.summary[key], rel=RTOL), key
