@@ -5,7 +5,7 @@ whose time 0 is its start stamp. A replan is due when the aircraft is more than
 `distance_m` along-track from where the plan puts it, or, with deadlines, when the arrival
 it predicts (the plan's, delayed by how far the aircraft lags the plan in time) misses the
 last deadline by more than `time_s`. The replan starts from the measured state projected
-onto the route.
+onto the route, with the served plan's speed and acceleration while the aircraft tracks it.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from .plan import Plan
 from .route.schedule import StartState
 
 MOVING = 0.5  # m/s: below this the start acceleration is left free (from rest, or nearly)
+TRACKING = 0.5  # m/s: a speed error within this is tracking: a replan continues the plan
 
 
 @dataclass(frozen=True)
@@ -91,13 +92,22 @@ def replan_reason(plan: Plan, t: float, s: float, tol: Tolerances,
     return None
 
 
-def start_state(plan: Plan, t: float, s: float, speed: float) -> StartState:
-    """The state to replan from: the measured s (m, on the route) and speed (m/s), and, when
-    moving, the acceleration the served plan has at t (s after its start), so that the
-    jerk limit holds across the switch."""
+def start_state(plan: Plan, t: float, s: float, speed: float) -> tuple[StartState, str]:
+    """The state to replan from, and where its speed comes from ("plan" or "measured").
+
+    s is the measured position (m, on the route). While the aircraft tracks the served plan
+    (speed within TRACKING m/s of the plan's at t, s after its start), speed and acceleration
+    are the plan's there: the new setpoints continue the old ones exactly, and the jerk limit
+    holds across the switch. Otherwise (held, or pushed off the plan) the measured speed
+    (m/s), with the acceleration left free from (near) rest and the plan's when moving.
+    """
+    k = _interval_at(plan, t)[0]
+    planned = planned_speed(plan, t)
+    if abs(speed - planned) <= TRACKING:
+        return StartState(s=s, speed=planned, acceleration=float(plan.a[k])), "plan"
     if speed < MOVING:
-        return StartState(s=s, speed=max(speed, 0.0), acceleration=None)
-    return StartState(s=s, speed=speed, acceleration=float(plan.a[_interval_at(plan, t)[0]]))
+        return StartState(s=s, speed=max(speed, 0.0), acceleration=None), "measured"
+    return StartState(s=s, speed=speed, acceleration=float(plan.a[k])), "measured"
 
 
 def planned_speed(plan: Plan, t: float) -> float:

@@ -88,8 +88,9 @@ def plan_HC(reference_route):
 # `make test` runs the files on pytest-xdist workers in collection order (--dist loadfile
 # --no-loadscope-reorder); the longest files (measured with --durations) go first, so that
 # none of them starts last while the other worker idles
-LONGEST_FIRST = ("test_real_routes.py", "test_batch.py", "test_ros_signals.py", "test_cli.py",
-                 "test_closed_loop.py", "test_flyability.py", "test_oracles.py", "test_demo.py")
+LONGEST_FIRST = ("test_online_loop.py", "test_real_routes.py", "test_batch.py",
+                 "test_ros_signals.py", "test_cli.py", "test_closed_loop.py",
+                 "test_flyability.py", "test_oracles.py", "test_demo.py")
 
 
 def pytest_collection_modifyitems(items):

@@ -93,13 +93,19 @@ def test_replan_reasons(plan):
     assert "early" in replan_reason(plan, t, s, tol, deadline=end + 2.1)
 
 
-def test_start_state_from_the_measurement(plan):
+def test_start_state_continues_the_plan_while_tracking(plan):
     k = plan.grid.n_points // 3
-    moving = start_state(plan, float(plan.t[k]) + 1e-6, 123.0, 4.0)
-    assert (moving.s, moving.speed) == (123.0, 4.0)
-    assert moving.acceleration == pytest.approx(plan.a[k])
-    rest = start_state(plan, float(plan.t[k]), 123.0, 0.1)
-    assert rest.acceleration is None and rest.speed == 0.1
+    t = float(plan.t[k]) + 1e-6
+    v = planned_speed(plan, t)
+    assert v > 2.0
+    start, source = start_state(plan, t, 123.0, v + 0.4)  # tracking: the plan's state
+    assert source == "plan" and start.s == 123.0
+    assert start.speed == pytest.approx(v) and start.acceleration == pytest.approx(plan.a[k])
+    start, source = start_state(plan, t, 123.0, v + 0.6)  # off the plan: measured
+    assert source == "measured" and start.speed == v + 0.6
+    assert start.acceleration == pytest.approx(plan.a[k])
+    start, source = start_state(plan, t, 123.0, 0.1)  # held: from (near) rest, free
+    assert source == "measured" and start.speed == 0.1 and start.acceleration is None
 
 
 HEAD = Time(sec=100)  # the route's header stamp

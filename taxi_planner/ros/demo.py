@@ -162,6 +162,7 @@ def run_demo(route: str = "reference", epsilon: float | None = None,
         return {
             "replans": [{"reason": r["reason"], "start_s_m": _num(r["start_s_m"]),
                          "speed_jump_mps": _num(r["speed_jump_mps"]),
+                         "start_speed_from": r["start_speed_from"],
                          "latency_ms": _num(r["latency_ms"]),
                          "solve_time_ms": _num(r["solve_time_ms"]),
                          "deadline": r.get("deadline")} for r in replans],

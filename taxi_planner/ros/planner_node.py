@@ -389,7 +389,7 @@ class PlannerNode(LifecycleNode):
         params = self.params()
         if self._temperature:  # the motors as they are, the hotter side for both
             params = params.replace("motor", initial_temperature=max(self._temperature.values()))
-        start = start_state(self._plan, t, s, speed)
+        start, source = start_state(self._plan, t, s, speed)
         arrive = self._arrive_by(stamp, drop_past=True)
         if self._late is not None:  # the deadline is lost: arrive as early as possible
             arrive, params = None, params.replace("planner", epsilon=1.0)
@@ -398,7 +398,7 @@ class PlannerNode(LifecycleNode):
         self._params = self.params()
         self._job = {"kind": "replanned", "reason": reason, "start_ns": stamp, "since":
                      time.monotonic(), "served": self._plan, "served_ns": self._start_ns,
-                     "start": start}
+                     "start": start, "source": source}
         self._publish_status(self._route.header, "replanning", f"replanning: {reason}",
                              values={"reason": reason, "start_s_m": s, "start_speed_mps": speed})
         self.get_logger().info(f"replanning from s = {s:,.1f} m, v = {speed:.2f} m/s: {reason}")
@@ -438,7 +438,7 @@ class PlannerNode(LifecycleNode):
             self._publish_plan(self._plan, self._latency_ms, "replanned",
                                f"replanned: {job['reason']}", stamp=job["start_ns"], values={
                                    "reason": job["reason"], "replans": self._replans,
-                                   "speed_jump_mps": jump,
+                                   "speed_jump_mps": jump, "start_speed_from": job["source"],
                                    "start_s_m": float(self._plan.grid.s[0]), **late},
                                level=None if self._late is None else DiagnosticStatus.WARN)
         else:
