@@ -301,3 +301,26 @@ def test_back_ends_agree_on_deadline_and_stop_problems(monkeypatch, stop_plan):
         assert ref.limit_slack["deadline"].max() < 1e-7
     # the last solve is the plan's: the deadline binds in both
     assert ref.travel_time == pytest.approx(due, abs=1e-3)
+
+
+def test_the_aircraft_stops_at_each_stop_for_its_dwell(stop_plan):
+    """The mock aircraft (the full nonlinear vehicle) driving the stop plan's setpoints
+    stands within 1 m of each stop, for its dwell."""
+    from taxi_planner.sim.tracking import MockAircraft, Reference, path_from_poses
+
+    _, plan = stop_plan
+    g = plan.grid
+    mock = MockAircraft(plan.params, path_from_poses(g.x, g.y, g.heading),
+                        Reference.from_resampled(resample(plan, 0.1)))
+    t, s, v = [], [], []
+    while not mock.arrived and mock.time < plan.t[-1] + 30.0:
+        mock.step()
+        t.append(mock.time), s.append(mock.s), v.append(np.hypot(mock.state.vx, mock.state.vy))
+    t, s, v = map(np.asarray, (t, s, v))
+    assert mock.arrived
+    standing = v < 0.01
+    for k in g.stops:
+        here = standing & (np.abs(s - g.s[k]) < 5.0)
+        assert here.any(), f"no stop near s = {g.s[k]:.1f} m"
+        assert np.max(np.abs(s[here] - g.s[k])) < 1.0
+        assert t[here][-1] - t[here][0] == pytest.approx(g.dwell[k], abs=1.5)

@@ -26,6 +26,7 @@ from .disturbances import (
 from .vehicle import V_CREEP, Command, State, rk4_step
 
 ARRIVAL_DISTANCE = 0.5  # m before the path's end counts as arrived (a plan may end moving)
+PARK_SPEED = 0.05  # m/s: slower, while the plan stands, the aircraft holds on its brakes
 STOP_SPEED = 0.2  # m/s: stopped after the plan's end also counts as arrived
 BRAKE_GAIN = 1.0  # 1/s: speed feedback on the stopping profile of a hold
 
@@ -242,6 +243,10 @@ class MockAircraft:
         s_ref, v_ref, t_l, t_r, delta_ff = self.reference.at(self.ref_time)
         self.s, self.cross_track, self.along_error = s, cross, s_ref - s
         speed = math.hypot(st.vx, st.vy)
+        if v_ref <= 0.0 and speed < PARK_SPEED and (hold is None or hold.phase != "resuming"):
+            # the plan stands (a hold-short stop's dwell): on the brakes, as a pilot does; at
+            # rest the course, and so the steering feedback, is undefined
+            return Command(0.0, 0.0, delta_ff, parked=True)
         if hold is not None and hold.phase == "resuming" and speed >= v_ref - RESUME_TOLERANCE:
             hold.phase = "released"
         extra = ac.wheel_radius * ac.mass * (g.k_s * (s_ref - s) + g.k_v * (v_ref - speed))
