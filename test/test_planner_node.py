@@ -10,6 +10,7 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy", reason="ROS 2 wheels (the [ros] extra) not installed")
 
+from builtin_interfaces.msg import Time  # noqa: E402
 from conftest import ros_domain  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from lifecycle_msgs.msg import State  # noqa: E402
@@ -18,6 +19,7 @@ from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.lifecycle import TransitionCallbackReturn  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from std_msgs.msg import Header  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 from visualization_msgs.msg import Marker, MarkerArray  # noqa: E402
 
@@ -333,3 +335,47 @@ def test_volatile_route_publisher(durability, served):
                            "an incompatible-QoS report")
     finally:
         env.close()
+
+
+def _with_stamps(msg: Path, stamps: dict[int, tuple[int, int]]) -> Path:
+    """The route message with the given poses' stamps (sec, nanosec) set."""
+    for k, (sec, nanosec) in stamps.items():
+        msg.poses[k].header = Header(frame_id=msg.header.frame_id,
+                                     stamp=Time(sec=sec, nanosec=nanosec))
+    return msg
+
+
+@pytest.mark.parametrize("case, needle", [
+    ("past deadline", "deadline 10.0 s in the past"),
+    ("negative dwell", "dwell -5.000 s is negative"),
+    ("start beyond the route", "outside the route"),
+    ("start speed above the limit", "exceeds the speed limit"),
+])
+def test_online_bad_inputs_are_errors_and_the_node_serves(ros, case, needle):
+    """Issue 10's bad inputs: one ERROR line on plan_status naming the problem; the node
+    then plans the next good route."""
+    if case.startswith("start"):
+        ros.planner.set_parameters([Parameter("start_s", value=1e5 if "beyond" in case
+                                              else 398.0)]
+                                   + ([Parameter("planner.start_speed", value=12.0)]
+                                      if "speed" in case else []))
+        ros.route(KM)
+    else:
+        msg = route_to_path(KM, "map", ros.probe.get_clock().now().to_msg())
+        sec = msg.header.stamp.sec
+        if case == "past deadline":
+            msg = _with_stamps(msg, {3: (sec - 10, msg.header.stamp.nanosec)})
+        else:  # pose 2 repeats pose 1, stamped 5 s before it
+            msg.poses.insert(2, _with_stamps(route_to_path(KM, "map", msg.header.stamp),
+                                             {1: (sec + 20, 0)}).poses[1])
+            msg = _with_stamps(msg, {1: (sec + 25, 0)})
+        ros.pub.publish(msg)
+    ros.spin_until(lambda: ros.got["status"] and ros.got["status"][-1].status[0].level
+                   == DiagnosticStatus.ERROR, what="ERROR status")
+    text = ros.got["status"][-1].status[0].message
+    assert needle in text and "\n" not in text
+    ros.planner.set_parameters([Parameter("start_s", value=0.0),
+                                Parameter("planner.start_speed", value=0.1)])
+    ros.route(line())
+    ros.wait_state("planned")
+    assert ros.got["setpoints"][-1].points

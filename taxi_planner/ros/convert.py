@@ -74,7 +74,7 @@ def route_to_path(route: RouteInput, frame_id: str, stamp) -> Path:
     msg.header.stamp = stamp
     for x, y in zip(route.x, route.y):
         pose = PoseStamped()
-        pose.header = msg.header
+        pose.header = Header(frame_id=frame_id, stamp=stamp)  # its own: not the Path's object
         pose.pose.position.x, pose.pose.position.y = float(x), float(y)
         pose.pose.orientation.w = 1.0
         msg.poses.append(pose)
