@@ -8,9 +8,17 @@ time (grid preparation, the sequential convex loop, post-processing and verifica
 median and worst of --repeats. On the reference route and on YSSY_r1 (3.2 km, from
 ../shared/data/routes; left out with a message if absent).
 
-Each measurement is a function returning its rows (core_latency); the JSON holds them per
-section ("core"), beside "machine". A node-level measurement (odometry message to new
-setpoints over DDS) is meant to be a second section of its own.
+Node (node_latency): the planner node in-process over real DDS (Fast DDS, localhost), on
+simulated time that this benchmark publishes on /clock (use_sim_time, replan_period 0.1 s).
+After the node's first plan, the benchmark sets the clock to the plan's time at 1/4, 1/2
+and 3/4 of the route (in turn, --repeats rounds) and publishes one odometry message there,
+NODE_LAG m behind the plan's position (so a replan is due); the clock then runs at the wall
+clock's rate. The latency is the wall time from publishing that odometry to receiving the
+setpoints stamped with its stamp: the replan check's cadence, the solve process (the warm
+replan, pickling both ways) and DDS.
+
+Each measurement is a function returning its rows; the JSON holds them per section ("core",
+"node"), beside "machine".
 
 Run: `.venv/bin/python benchmarks/bench_replan.py [--repeats 3] [--json out.json]`.
 """
@@ -131,6 +139,145 @@ def core_latency(repeats: int) -> list[dict]:
     return rows
 
 
+NODE_LAG = 20.0  # m behind the plan: the odometry that makes the node replan
+
+
+def node_latency(repeats: int) -> list[dict]:
+    """Per route and replan point: odometry message to replanned setpoints, wall ms."""
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    rows = []
+    print(f"node replanning latency: odometry {NODE_LAG:.0f} m behind the plan to replanned "
+          f"setpoints, wall ms over {repeats} rounds")
+    for name, route in routes():
+        bench = _NodeBench()
+        try:
+            rows += bench.run(name, route, repeats)
+        finally:
+            bench.close()
+        for share in SHARES:
+            lat = [r["latency_ms"] for r in rows if r["route"] == name and r["share"] == share]
+            print(f"{name:>10} {share:5.2f}  median {statistics.median(lat):7.0f} ms, worst "
+                  f"{max(lat):7.0f} ms", flush=True)
+    return rows
+
+
+class _NodeBench:
+    """A planner node on simulated time, and a probe that owns the clock and the odometry."""
+
+    def __init__(self):
+        import rclpy
+        from nav_msgs.msg import Odometry
+        from nav_msgs.msg import Path as PathMsg
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.parameter import Parameter
+        from rosgraph_msgs.msg import Clock
+        from trajectory_msgs.msg import JointTrajectory
+
+        from taxi_planner.ros.convert import LATCHED
+        from taxi_planner.ros.planner_node import PlannerNode
+
+        self.rclpy, self.Clock, self.Odometry = rclpy, Clock, Odometry
+        self.ctx = rclpy.context.Context()
+        rclpy.init(context=self.ctx, domain_id=200 + os.getpid() % 30)
+        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.planner = PlannerNode(context=self.ctx, parameter_overrides=[
+            Parameter("use_sim_time", value=True), Parameter("replan_period", value=0.1)])
+        self.probe = rclpy.create_node("bench_replan", context=self.ctx)
+        self.setpoints: list = []  # (wall s received, message)
+        self.profile = None  # the latest plan's speed_profile
+        self.probe.create_subscription(JointTrajectory, "setpoints", lambda m: self.setpoints
+                                       .append((time.perf_counter(), m)), LATCHED)
+        self.probe.create_subscription(PathMsg, "speed_profile", self._on_profile, LATCHED)
+        self.clock = self.probe.create_publisher(Clock, "/clock", 10)
+        self.odom = self.probe.create_publisher(Odometry, "odom", 10)
+        self.route_pub = self.probe.create_publisher(PathMsg, "route", LATCHED)
+        for node in (self.planner, self.probe):
+            self.ex.add_node(node)
+        self.base = (1_000 * 1_000_000_000, time.perf_counter())  # sim ns at a wall time
+
+    def _on_profile(self, msg) -> None:
+        if msg.poses:
+            self.profile = msg
+
+    def tick(self) -> int:
+        """Publish the simulated clock (running at the wall clock's rate), spin once."""
+        now = self.base[0] + int((time.perf_counter() - self.base[1]) * 1e9)
+        self.clock.publish(self.Clock(clock=_time(now)))
+        self.ex.spin_once(timeout_sec=0.005)
+        return now
+
+    def until(self, cond, timeout: float = 300.0) -> None:
+        end = time.perf_counter() + timeout
+        while not cond():
+            if time.perf_counter() > end:
+                raise TimeoutError("the planner node did not answer")
+            self.tick()
+
+    def stamped(self, stamp: int):
+        """The wall time the setpoints stamped `stamp` (ns) arrived, or None."""
+        from taxi_planner.ros.convert import to_nanoseconds
+
+        return next((w for w, m in self.setpoints if to_nanoseconds(m.header.stamp) == stamp),
+                    None)
+
+    def run(self, name: str, route: RouteInput, repeats: int) -> list[dict]:
+        from taxi_planner.ros.convert import route_to_path
+
+        for _ in range(20):
+            self.tick()
+        rows = []
+        for rnd in range(repeats):  # each round from a new first plan of the route
+            self.profile = None
+            self.route_pub.publish(route_to_path(route, "map", _time(self.tick())))
+            self.until(lambda: self.profile is not None)
+            first = _poses(self.profile)[0]  # the first plan's positions
+            for share in SHARES:
+                # the point at `share` of the route, on the served (latest) plan: its time
+                # there, and the position NODE_LAG m behind it
+                target = first[int(np.searchsorted(_arc(first), share * _arc(first)[-1]))]
+                xy, t = _poses(self.profile)
+                s = _arc(xy)
+                k = int(np.argmin(np.hypot(*(xy - target).T)))
+                j = int(np.searchsorted(s, s[k] - NODE_LAG))
+                self.base = (int(t[k]), time.perf_counter())
+                stamp = self.tick()
+                msg = self.Odometry()
+                msg.header.stamp, msg.header.frame_id = _time(stamp), "map"
+                msg.pose.pose.position.x, msg.pose.pose.position.y = map(float, xy[j])
+                msg.twist.twist.linear.x = float(
+                    (s[k + 1] - s[k - 1]) / (t[k + 1] - t[k - 1]) * 1e9)
+                sent = time.perf_counter()
+                self.odom.publish(msg)
+                self.until(lambda stamp=stamp: self.stamped(stamp) is not None)
+                rows.append({"route": name, "round": rnd, "share": share,
+                             "latency_ms": (self.stamped(stamp) - sent) * 1e3})
+        return rows
+
+    def close(self) -> None:
+        self.ex.shutdown()
+        self.planner.destroy_node()
+        self.probe.destroy_node()
+        self.rclpy.shutdown(context=self.ctx)
+
+
+def _poses(profile) -> tuple[np.ndarray, np.ndarray]:
+    """A speed_profile's positions (m) and stamps (ns)."""
+    from taxi_planner.ros.convert import to_nanoseconds
+
+    return (np.array([(p.pose.position.x, p.pose.position.y) for p in profile.poses]),
+            np.array([to_nanoseconds(p.header.stamp) for p in profile.poses]))
+
+
+def _arc(xy: np.ndarray) -> np.ndarray:
+    return np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+
+
+def _time(ns: int):
+    from builtin_interfaces.msg import Time
+
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3, help="plans per measurement")
@@ -139,7 +286,8 @@ def main() -> None:
     where = machine()
     print(f"machine: {where['cpu']}, {where['cpu_count']} CPUs, {where['platform']}, load "
           f"{where['load_average_1min']:.2f}, OPENBLAS_NUM_THREADS={where['openblas_threads']}")
-    out = {"machine": where, "core": core_latency(args.repeats)}
+    out = {"machine": where, "core": core_latency(args.repeats),
+           "node": node_latency(args.repeats)}
     out["machine"]["load_average_1min_after"] = os.getloadavg()[0]
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=1))
