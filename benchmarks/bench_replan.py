@@ -228,6 +228,8 @@ class _NodeBench:
         rows = []
         for rnd in range(repeats):  # each round from a new first plan of the route
             self.profile = None
+            # the clock on by 10 s: the last odometry is stale, so the route is planned anew
+            self.base = (self.tick() + 10_000_000_000, time.perf_counter())
             self.route_pub.publish(route_to_path(route, "map", _time(self.tick())))
             self.until(lambda: self.profile is not None)
             first = _poses(self.profile)[0]  # the first plan's positions
