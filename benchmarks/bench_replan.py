@@ -178,7 +178,7 @@ class _NodeBench:
 
         self.rclpy, self.Clock, self.Odometry = rclpy, Clock, Odometry
         self.ctx = rclpy.context.Context()
-        rclpy.init(context=self.ctx, domain_id=200 + os.getpid() % 30)
+        rclpy.init(context=self.ctx, domain_id=231)  # apart from the tests (< 230)
         self.ex = SingleThreadedExecutor(context=self.ctx)
         self.planner = PlannerNode(context=self.ctx, parameter_overrides=[
             Parameter("use_sim_time", value=True), Parameter("replan_period", value=0.1)])
