@@ -1,4 +1,4 @@
-"""When and from where to replan a route that is being driven (issue 10; no rclpy).
+"""When and from where to replan a route that is being driven (issue 10; plain numpy).
 
 The planner node measures the aircraft (odometry: x, y, speed) against the plan it serves,
 whose time 0 is its start stamp. A replan is due when the aircraft is more than
