@@ -250,7 +250,8 @@ class _NodeBench:
                     (s[k + 1] - s[k - 1]) / (t[k + 1] - t[k - 1]) * 1e9)
                 sent = time.perf_counter()
                 self.odom.publish(msg)
-                self.until(lambda stamp=stamp: self.stamped(stamp) is not None)
+                self.until(lambda stamp=stamp: self.stamped(stamp) is not None
+                           and _poses(self.profile)[1][0] == stamp)  # and its profile
                 rows.append({"route": name, "round": rnd, "share": share,
                              "latency_ms": (self.stamped(stamp) - sent) * 1e3})
         return rows
