@@ -34,7 +34,7 @@ lint: $(STAMP)
 # mutmut on the core against the fast value-checking tests ([tool.mutmut] in pyproject.toml);
 # not part of `make test`. Survivors and their dispositions: docs/mutation.md.
 mutation: $(STAMP)
-	$(BIN)/mutmut run --max-children $(or $(MUTATION_JOBS),2)
+	$(BIN)/mutmut run --max-children $(or $(MUTATION_JOBS),1)
 	$(BIN)/mutmut results
 
 bench: $(STAMP)
