@@ -197,3 +197,18 @@ def test_time_optimal_solve_has_no_fuel_terms(corner_solve):
     assert sol.objective == pytest.approx(sol.travel_time, rel=1e-12)
     dt = paper_model.interval_times(args[0].s, np.maximum(sol.b, 0.0))
     assert sol.travel_time == pytest.approx(dt.sum(), rel=1e-5)
+
+
+def test_warm_motors_match_the_reference(monkeypatch):
+    """Eq. (13) from motors that start warm (15 K above ambient, 10 K under their limit): the
+    sequential loop's last solve, with the temperature rows, has the cvxpy reference's
+    optimum, without slack."""
+    from test_backends import CORNERS, recorded_solves, same_optimum
+
+    mo = Params().motor
+    params = Params().replace("motor", temperature_max=mo.ambient_temperature + 25.0,
+                              initial_temperature=mo.ambient_temperature + 15.0)
+    call = recorded_solves(CORNERS, params, monkeypatch)[-1]
+    assert call[1]["limits"].thermal is not None
+    ref, _ = same_optimum(call)
+    assert ref.limit_slack["temperature"].max() < 1e-6
