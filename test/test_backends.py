@@ -81,7 +81,7 @@ def solver_objective(call, sol) -> float:
     grid, _, params, epsilon = call[0][:4]
     elastic = call[1].get("elastic") or 0.0
     cost_scale = (epsilon + (1 - epsilon) * params.apu.idle_fuel_flow) * (
-        grid.s[-1] / grid.speed_limit.max())
+        (grid.s[-1] - grid.s[0]) / grid.speed_limit.max())  # a start state: s[0] > 0
     return float(sol.objective / cost_scale
                  + (0.0 if sol.slack is None else elastic * sol.slack.sum())
                  + LIMIT_WEIGHT * sum(v.sum() for v in sol.limit_slack.values())

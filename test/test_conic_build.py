@@ -20,6 +20,7 @@ from taxi_planner.params import Params
 from taxi_planner.plan import plan_route
 from taxi_planner.route.load import RouteInput
 from taxi_planner.route.reference import ReferenceRoute
+from taxi_planner.route.schedule import StartState
 from taxi_planner.solve import clarabel_backend, conic
 from taxi_planner.solve.affine import Affine
 
@@ -212,3 +213,29 @@ def test_warm_motors_match_the_reference(monkeypatch):
     assert call[1]["limits"].thermal is not None
     ref, _ = same_optimum(call)
     assert ref.limit_slack["temperature"].max() < 1e-6
+
+
+def test_start_state_matches_the_reference(monkeypatch):
+    """A plan from a moving start state (90 m along, 5 m/s, braking at 0.3 m/s^2, as a
+    replan mid-route starts): the sequential loop's solves with the start's jerk row have
+    the cvxpy reference's optimum. The start row |a_0 - a_start| <= j_max dt_0 / 2 binds
+    (a tighter one, dt_0 / 3, changes the optimum)."""
+    from test_backends import CORNERS, same_optimum
+
+    calls = []
+    real = plan_module.solve
+
+    def recording(*args, **kwargs):
+        calls.append((args, kwargs))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(plan_module, "solve", recording)
+    params = Params().replace("planner", solver="cvxpy")
+    plan_route(CORNERS, params, start=StartState(90.0, 5.0, -0.3))
+    monkeypatch.undo()
+    rows = [c for c in calls
+            if c[1]["limits"] is not None and c[1]["limits"].dt_tangent is not None]
+    assert rows and all(c[1]["limits"].start_acceleration == -0.3 for c in rows)
+    for call in (rows[0], rows[-1]):
+        ref, _ = same_optimum(call)
+        assert ref.limit_slack["start_jerk"].max() < 1e-6
