@@ -239,3 +239,16 @@ def test_start_state_matches_the_reference(monkeypatch):
     for call in (rows[0], rows[-1]):
         ref, _ = same_optimum(call)
         assert ref.limit_slack["start_jerk"].max() < 1e-6
+
+
+def test_steering_angle_bound_binds():
+    """The nose-wheel steering bound (eq. 4 linearised) set 3 % under the peak angle of the
+    unbounded plan on two 16 m radius corners: the plan keeps it, uses it and is slower."""
+    from test_backends import CORNERS
+
+    free = plan_route(CORNERS, Params())
+    peak = float(np.abs(free.steering_angle).max())
+    bounded = plan_route(CORNERS, Params().replace("aircraft", steering_angle_max=0.97 * peak))
+    angle = np.abs(bounded.steering_angle).max()
+    assert 0.97 * peak * (1 - 1e-3) <= angle <= 0.97 * peak * (1 + 1e-6)
+    assert bounded.summary["travel_time_s"] > free.summary["travel_time_s"]
