@@ -18,6 +18,7 @@ from .plan import Plan
 from .route.schedule import StartState
 
 MOVING = 0.5  # m/s: below this the start acceleration is left free (from rest, or nearly)
+STANDING = 0.05  # m/s: slower is standing still
 TRACKING = 0.5  # m/s: a speed error within this is tracking: a replan continues the plan
 
 
@@ -76,9 +77,14 @@ def planned_time(plan: Plan, s: float) -> float:
 
 
 def replan_reason(plan: Plan, t: float, s: float, tol: Tolerances,
-                  deadline: float | None = None) -> str | None:
+                  deadline: float | None = None, speed: float | None = None) -> str | None:
     """Why the plan no longer serves an aircraft at s (m) at t (s after the plan's start),
-    or None. deadline: the last deadline, in s after the plan's start, if any."""
+    or None. deadline: the last deadline, in s after the plan's start, if any. speed (m/s,
+    measured): an aircraft standing where the plan starts from rest is served (a replan
+    would be the same plan, later; the plan waits for it, and once it moves it is judged
+    again)."""
+    if speed is not None and standing_at_start(plan, s, speed):
+        return None
     off = s - planned_s(plan, t)
     if abs(off) > tol.distance_m:
         side = "behind" if off < 0 else "ahead of"
@@ -90,6 +96,13 @@ def replan_reason(plan: Plan, t: float, s: float, tol: Tolerances,
             word = "late" if miss > 0 else "early"
             return f"predicted arrival {abs(miss):.1f} s {word} for the deadline"
     return None
+
+
+def standing_at_start(plan: Plan, s: float, speed: float) -> bool:
+    """The aircraft stands (< STANDING m/s) within 0.5 m of where the plan starts from rest."""
+    start = plan.start
+    return (speed < STANDING and start is not None and (start.speed or 0.0) < STANDING
+            and abs(s - start.s) < 0.5)
 
 
 def start_state(plan: Plan, t: float, s: float, speed: float) -> tuple[StartState, str]:

@@ -143,3 +143,15 @@ def test_negative_dwell_is_refused_with_its_pose():
     stamps = [Time(), Time(sec=50), Time(sec=40), Time()]
     with pytest.raises(InputError, match=r"pose 2: dwell -10.000 s is negative"):
         path_to_route(_path([(0, 0), (10, 0), (10, 0), (20, 0)], stamps), "map")
+
+
+def test_no_replan_while_standing_where_the_plan_starts_from_rest():
+    """A held aircraft at the start of a replan from rest: the plan waits for it."""
+    from taxi_planner.route.schedule import StartState
+
+    route = RouteInput(X, Y, "corners")
+    rest = plan_route(route, Params(), start=StartState(s=200.0, speed=0.0))
+    tol = Tolerances()
+    assert replan_reason(rest, 30.0, 200.0, tol, speed=0.0) is None
+    assert "behind" in replan_reason(rest, 30.0, 200.0, tol)  # without the speed: judged
+    assert "behind" in replan_reason(rest, 30.0, 200.0, tol, speed=0.2)  # it moves

@@ -73,7 +73,6 @@ REPLANNING = ("replan_period", "replan_time_tolerance", "replan_distance_toleran
 # own) neither triggers nor seeds a replan
 ODOM_FRESH = 2.0
 END_MARGIN = 2.0  # m before the route's end: no replan that close
-STANDING = 0.05  # m/s: slower is standing still
 ROUTE_INPUT = ("frame_id", "start_s")  # changing these re-reads the route
 LEVEL = {"planning": DiagnosticStatus.OK, "planned": DiagnosticStatus.OK,
          "replanning": DiagnosticStatus.OK, "replanned": DiagnosticStatus.OK,
@@ -353,24 +352,14 @@ class PlannerNode(LifecycleNode):
         if measured is None:
             return
         t, s, speed, stamp = measured
-        if self._standing_at_start(s, speed):
-            return  # held where the served plan starts from rest: it runs once the aircraft moves
         tol = Tolerances(self.get_parameter("replan_time_tolerance").value,
                          self.get_parameter("replan_distance_tolerance").value)
         arrive = None if self._late else self._arrive_by(self._start_ns, drop_past=True)
         last = None if arrive is None or np.all(np.isnan(arrive)) else float(
             arrive[np.flatnonzero(np.isfinite(arrive))[-1]])
-        reason = replan_reason(self._plan, t, s, tol, last)
+        reason = replan_reason(self._plan, t, s, tol, last, speed)
         if reason is not None:
             self._replan_now(reason)
-
-    def _standing_at_start(self, s: float, speed: float) -> bool:
-        """The aircraft stands (< STANDING m/s) where the served plan starts from rest: a
-        replan would give the same plan, later. (The plan waits for it, as a held aircraft
-        does; the first check after it moves replans if it must.)"""
-        start = self._plan.start
-        return (speed < STANDING and start is not None and (start.speed or 0.0) < STANDING
-                and abs(s - start.s) < 0.5)
 
     def _replan_now(self, reason: str) -> bool:
         """Replan the rest of the route from the measured state; False if the aircraft is not
@@ -386,7 +375,7 @@ class PlannerNode(LifecycleNode):
         if s >= end - END_MARGIN or (s <= self._plan.grid.s[0] + 0.5 and speed < 0.1
                                      and self._plan.start is None):
             return False  # arrived, or not yet moving on its first plan: plan from the start
-        params = self.params()
+        params = self._params = self.params()
         if self._temperature:  # the motors as they are, the hotter side for both
             params = params.replace("motor", initial_temperature=max(self._temperature.values()))
         start, source = start_state(self._plan, t, s, speed)
@@ -395,10 +384,9 @@ class PlannerNode(LifecycleNode):
             arrive, params = None, params.replace("planner", epsilon=1.0)
         route = dataclasses.replace(self._route_input, arrive_by=arrive)
         self._solver.start(route, params, start=start, warm=self._plan)
-        self._params = self.params()
         self._job = {"kind": "replanned", "reason": reason, "start_ns": stamp, "since":
                      time.monotonic(), "served": self._plan, "served_ns": self._start_ns,
-                     "start": start, "source": source}
+                     "source": source}
         self._publish_status(self._route.header, "replanning", f"replanning: {reason}",
                              values={"reason": reason, "start_s_m": s, "start_speed_mps": speed})
         self.get_logger().info(f"replanning from s = {s:,.1f} m, v = {speed:.2f} m/s: {reason}")
