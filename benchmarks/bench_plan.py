@@ -29,6 +29,8 @@ from functools import partial  # noqa: E402
 from importlib.metadata import version  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+from machine import cpu_model  # noqa: E402
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
 
 from toppra_oracle import toppra_time  # noqa: E402
@@ -69,14 +71,7 @@ def machine() -> str:
     import numpy
     import scipy
 
-    cpu = platform.processor() or "cpu"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
+    cpu = cpu_model()
     try:
         import numba
         jit = f"numba {numba.__version__}"

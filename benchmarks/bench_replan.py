@@ -37,6 +37,7 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
+from machine import cpu_model  # noqa: E402
 
 from taxi_planner.params import Params  # noqa: E402
 from taxi_planner.plan import Plan, plan_route  # noqa: E402
@@ -52,14 +53,7 @@ def machine() -> dict:
     import clarabel
     import scipy
 
-    cpu = platform.processor() or "cpu"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
+    cpu = cpu_model()
     return {"platform": platform.platform(), "cpu": cpu, "cpu_count": os.cpu_count(),
             "load_average_1min": os.getloadavg()[0], "python": platform.python_version(),
             "numpy": np.__version__, "scipy": scipy.__version__,
