@@ -168,6 +168,7 @@ class SmoothPath:
         speed = np.linalg.norm(self._spline(u, 1), axis=1)
         self._u = u
         self._s = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(u))])
+        self._table: dict[str, np.ndarray] | None = None
         self.where = where
 
     @property
@@ -188,8 +189,11 @@ class SmoothPath:
                     curvature_rate=dkappa_du / speed)
 
     def table(self) -> dict[str, np.ndarray]:
-        """The dense arc-length table (about every 0.25 m) with its geometry."""
-        return dict(s=self._s, **self.sample(self._s))
+        """The dense arc-length table (about every 0.25 m) with its geometry, evaluated once
+        (the route's preparation reads it twice; the arrays are shared: read only)."""
+        if self._table is None:
+            self._table = dict(s=self._s, **self.sample(self._s))
+        return dict(self._table)
 
 
 class ProfilePath:
