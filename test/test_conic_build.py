@@ -5,6 +5,7 @@ inactive (the speed limit, eq. 34) or a weight unused (a mixed epsilon). Fast en
 `make mutation` (docs/mutation.md), part of `make test`.
 """
 
+import dataclasses
 import time
 
 import numpy as np
@@ -126,6 +127,33 @@ def test_problem_has_the_declared_form(corner_solve):
         assert where.start == start and where.stop > where.start
         start = where.stop
     assert start == width
+
+
+def test_a_repeated_pattern_of_one_grid_reuses_the_solver(corner_solve, monkeypatch):
+    """Clarabel is set up once per pattern of one grid (the sequential loop's repeats) and
+    updated with the values after that, to the same optimum; another grid object, or
+    another pattern, gets a solver of its own, and its answer does not depend on the kept one."""
+    args, kwargs = corner_solve
+    made = []
+    real = clarabel_backend.clarabel.DefaultSolver
+
+    def counting(*a):
+        made.append(a[1].size)
+        return real(*a)
+
+    monkeypatch.setattr(clarabel_backend.clarabel, "DefaultSolver", counting)
+    monkeypatch.setattr(clarabel_backend, "_REUSE", clarabel_backend._Reuse())
+    first = clarabel_backend.solve(*args, **kwargs)
+    again = clarabel_backend.solve(*args, **kwargs)
+    assert len(made) == 1
+    assert again.status == first.status == "optimal"
+    assert again.objective == pytest.approx(first.objective, rel=1e-6)
+    np.testing.assert_allclose(again.b, first.b, rtol=1e-4, atol=1e-4)
+    other_grid = dataclasses.replace(args[0])
+    other = clarabel_backend.solve(other_grid, *args[1:], **kwargs)
+    assert len(made) == 2 and other.objective == first.objective  # a fresh solve, the same
+    no_budget = clarabel_backend.solve(other_grid, *args[1:4], None, *args[5:], **kwargs)
+    assert len(made) == 3 and no_budget.objective < first.objective  # a pattern of its own
 
 
 def test_readout_of_a_solve(corner_solve):

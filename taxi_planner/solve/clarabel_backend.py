@@ -7,6 +7,10 @@ Clarabel's statuses are reported by the names cvxpy gives them.
 
 from __future__ import annotations
 
+import threading
+import weakref
+from functools import partial
+
 import clarabel
 import numpy as np
 import scipy.sparse as sp
@@ -43,14 +47,64 @@ def settings(**overrides) -> clarabel.DefaultSettings:
     return out
 
 
-def solve_conic(problem: ConicProblem, options: clarabel.DefaultSettings | None = None):
-    """Clarabel's answer to the conic problem: (status as cvxpy names it, x, solve time s)."""
-    cones = [clarabel.NonnegativeConeT(problem.n_nonneg)] if problem.n_nonneg else []
-    cones += [clarabel.SecondOrderConeT(dim) for dim in problem.soc_dims]
-    width = problem.q.size
-    solver = clarabel.DefaultSolver(sp.csc_matrix((width, width)), problem.q, problem.A,
-                                    problem.b, cones, options or settings())
+class _Reuse:
+    """The last Clarabel solver of one grid's sequential loop, with its problem's pattern.
+
+    The loop (plan.solve_sequential) poses the same sparsity pattern again and again once
+    no new limit rows appear. Clarabel's setup (equilibration, the KKT matrix's ordering and
+    symbolic factorisation) is then spent again for nothing; its data update keeps them and
+    takes the new values (about a quarter of the setup's time). Only solves of the same grid
+    object are reused (a weak reference): another plan, or a repeat of the same plan, starts
+    afresh, so a plan does not depend on what was planned before it.
+    """
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._owner: weakref.ref | None = None
+        self._key: tuple | None = None
+        self._solver = None
+
+    @staticmethod
+    def key(problem: ConicProblem) -> tuple:
+        A = problem.A
+        return (A.shape, problem.n_nonneg, tuple(problem.soc_dims), A.indptr.tobytes(),
+                A.indices.tobytes())
+
+    def take(self, owner, key: tuple):
+        """The kept solver if it is owner's and has this pattern, else None."""
+        with self._lock:
+            if (self._owner is not None and self._owner() is owner and self._key == key
+                    and self._solver is not None):
+                return self._solver
+        return None
+
+    def keep(self, owner, key: tuple, solver) -> None:
+        with self._lock:
+            self._owner, self._key, self._solver = weakref.ref(owner), key, solver
+
+
+_REUSE = _Reuse()
+
+
+def solve_conic(problem: ConicProblem, options: clarabel.DefaultSettings | None = None,
+                owner=None):
+    """Clarabel's answer to the conic problem: (status as cvxpy names it, x, solve time s).
+
+    owner (the grid, with the default options): a solver kept from the owner's last solve
+    of the same pattern is updated with this problem's values instead of set up again."""
+    key = _Reuse.key(problem) if owner is not None and options is None else None
+    solver = None if key is None else _REUSE.take(owner, key)
+    if solver is not None and solver.is_data_update_allowed():
+        solver.update(q=problem.q, A=problem.A, b=problem.b)
+    else:
+        cones = [clarabel.NonnegativeConeT(problem.n_nonneg)] if problem.n_nonneg else []
+        cones += [clarabel.SecondOrderConeT(dim) for dim in problem.soc_dims]
+        width = problem.q.size
+        solver = clarabel.DefaultSolver(sp.csc_matrix((width, width)), problem.q, problem.A,
+                                        problem.b, cones, options or settings())
     result = solver.solve()
+    if key is not None:
+        _REUSE.keep(owner, key, solver)
     return (STATUS.get(str(result.status), "solver_error"), np.asarray(result.x),
             float(result.solve_time))
 
@@ -61,5 +115,5 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
           beta_trust: float = BETA_TRUST, limits: LimitRows | None = None) -> Solution:
     """Eq. (33) as cvxpy_backend.solve (the same arguments, Solution and units), by Clarabel
     on conic.build's data (conic.solve_with)."""
-    return solve_with(solve_conic, grid, effort, params, epsilon, heat_limit, tangent_at,
-                      elastic, beta_hat, beta_trust, limits)
+    return solve_with(partial(solve_conic, owner=grid), grid, effort, params, epsilon,
+                      heat_limit, tangent_at, elastic, beta_hat, beta_trust, limits)
