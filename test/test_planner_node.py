@@ -14,7 +14,7 @@ from builtin_interfaces.msg import Time  # noqa: E402
 from conftest import ros_domain  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from lifecycle_msgs.msg import State  # noqa: E402
-from nav_msgs.msg import Path  # noqa: E402
+from nav_msgs.msg import Odometry, Path  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.lifecycle import TransitionCallbackReturn  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
@@ -379,3 +379,34 @@ def test_online_bad_inputs_are_errors_and_the_node_serves(ros, case, needle):
     ros.route(line())
     ros.wait_state("planned")
     assert ros.got["setpoints"][-1].points
+
+
+def test_a_replan_is_stamped_at_the_odometrys_time(ros):
+    """The replanned setpoints start at the state they were planned from: stamped with the
+    odometry's stamp, not with the time they are published, which is later by the solve.
+    The odometry is stamped 0.4 s before it is sent, 60 m along the route where the plan is
+    still near its start, so the replan's reason is the position."""
+    ros.route(KM)
+    first = ros.wait_state("planned")
+    start = values(first)["setpoints_stamp"]
+    ros.spin_for(1.5)
+    odom_pub = ros.probe.create_publisher(Odometry, "odom", VOLATILE)
+    ros.spin_until(lambda: odom_pub.get_subscription_count() > 0, 30, "the odom subscription")
+    stamp_ns = ros.probe.get_clock().now().nanoseconds - 400_000_000
+    odom = Odometry()
+    odom.header = Header(frame_id="map", stamp=Time(sec=stamp_ns // 10**9,
+                                                    nanosec=stamp_ns % 10**9))
+    odom.pose.pose.position.x = 60.0
+    odom.twist.twist.linear.x = 4.0
+    end = time.monotonic() + 60
+    while "replanned" not in ros.states() and time.monotonic() < end:
+        odom_pub.publish(odom)
+        ros.spin_for(0.2)
+    replanned = ros.wait_state("replanned", timeout=60)
+    assert "position" in replanned.status[0].message
+    heard_ns = ros.probe.get_clock().now().nanoseconds
+    traj = ros.got["setpoints"][-1]
+    assert to_nanoseconds(traj.header.stamp) == stamp_ns
+    assert values(replanned)["setpoints_stamp"] == (
+        f"{stamp_ns // 10**9}.{stamp_ns % 10**9:09d}") != start
+    assert heard_ns - stamp_ns > 400_000_000  # publication came later than the stamp
