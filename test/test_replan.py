@@ -48,6 +48,11 @@ def test_along_track_projects_onto_the_grid(plan):
     j = int(np.searchsorted(g.s, 150.0))
     side = (g.x[j] - 3 * np.sin(g.heading[j]), g.y[j] + 3 * np.cos(g.heading[j]))
     assert along_track(plan, *side) == pytest.approx(g.s[j], abs=1e-6)
+    # between two nodes of the first straight, and 2 m off it: projected, not the nearest node
+    j = int(np.searchsorted(g.s, 100.0))
+    mid = 0.5 * (g.s[j] + g.s[j + 1])
+    assert g.s[j + 1] - g.s[j] > 1.0  # m: the nearest node would be 0.5 m or more off
+    assert along_track(plan, mid, 2.0) == pytest.approx(mid, abs=1e-6)
 
 
 def test_planned_s_time_and_speed_agree_with_the_plan(plan):

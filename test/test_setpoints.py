@@ -10,8 +10,13 @@ from hypothesis import strategies as st
 pytest.importorskip("rclpy", reason="ROS 2 wheels (the [ros] extra) not installed")
 
 from taxi_planner.params import Params  # noqa: E402
-from taxi_planner.plan import LIMIT_TOL, plan_route, setpoint_arrays  # noqa: E402
-from taxi_planner.ros.convert import duration, plan_to_setpoints, to_nanoseconds  # noqa: E402
+from taxi_planner.plan import LIMIT_TOL, plan_route, resample, setpoint_arrays  # noqa: E402
+from taxi_planner.ros.convert import (  # noqa: E402
+    duration,
+    plan_to_setpoints,
+    setpoints_to_reference,
+    to_nanoseconds,
+)
 from taxi_planner.route.load import RouteInput  # noqa: E402
 
 KM = RouteInput(np.array([0.0, 400.0, 400.0, 700.0]), np.array([0.0, 0.0, 300.0, 300.0]), "km")
@@ -87,3 +92,19 @@ def test_nonzero_end_speed_is_kept_when_asked():
     moving = plan_route(KM, Params().replace("planner", end_speed=0.5))
     last = plan_to_setpoints(moving, 0.5, "map", duration(0.0)).points[-1]
     assert last.velocities[0] == pytest.approx(0.5, rel=1e-4)
+
+
+def test_setpoints_read_back_as_the_plans_values(plan):
+    """What a consumer (the mock aircraft) reads from the setpoints is the plan's: time,
+    path, speed, each wheel's torque and the steering angle, by value per point. The plan
+    turns both ways, so its left and right torques differ (a swap would show)."""
+    period = 0.5
+    ref = setpoints_to_reference(plan_to_setpoints(plan, period, "map", duration(0.0)))
+    out = resample(plan, period)
+    assert np.abs(out["torque_left"] - out["torque_right"]).max() > 100.0  # N m
+    np.testing.assert_allclose(ref.t, out["t"], atol=1e-9)
+    np.testing.assert_allclose(ref.s, out["s"], rtol=1e-12)
+    np.testing.assert_allclose(ref.v[:-1], out["v"][:-1], rtol=1e-12)
+    np.testing.assert_allclose(ref.torque_l, out["torque_left"], rtol=1e-12)
+    np.testing.assert_allclose(ref.torque_r, out["torque_right"], rtol=1e-12)
+    np.testing.assert_allclose(ref.steering, out["steering_angle"], rtol=1e-12)
