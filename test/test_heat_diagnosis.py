@@ -60,3 +60,43 @@ def test_solver_error_on_an_infeasible_heat_budget_is_diagnosed(tmp_path, capsys
     # a feasible problem: the failure is numerical, not the route's (verification, exit 4)
     assert main([*args, "--heat-limit", "1e10"]) == 4
     assert "solver_error" in capsys.readouterr().err
+
+
+def test_slack_diagnosis_names_the_interval_and_the_limit():
+    """diagnose_slack (a sideslip plan that still needs to exceed a bound) names the
+    interval of the largest slack by its midpoint's s and curvature, and the bound it
+    exceeds there with the value needed: placed and quantified from the answer's arrays."""
+    import numpy as np
+
+    from taxi_planner.params import Params
+    from taxi_planner.route.load import RouteInput
+    from taxi_planner.route.prepare import prepare_route
+    from taxi_planner.solve.diagnose import diagnose_slack
+
+    params = Params()
+    grid = prepare_route(RouteInput(np.array([0.0, 400.0, 400.0, 700.0]),
+                                    np.array([0.0, 0.0, 300.0, 300.0]), "km"),
+                         params.planner).grid
+    m = grid.n_points - 1
+    corner = int(np.argmax(np.abs(grid.curvature[:-1] + grid.curvature[1:])))
+    straight = int(np.searchsorted(grid.s, 150.0))
+    ac, mo = params.aircraft, params.motor
+    for i, nose, torque, needle in (
+            (corner, 1.4 * ac.nose_force_max, 0.5 * mo.torque_max, "nose-gear force"),
+            (straight, 0.0, 1.3 * mo.torque_max, "motor torque")):
+        slack = np.zeros(m)
+        slack[i], slack[i // 2] = 0.4, 0.1
+        sol = dataclasses.make_dataclass("Sol", ["slack", "b", "torque_l", "torque_r",
+                                                 "nose_force"])(
+            slack, np.full(m + 1, 9.0), np.full(m, 0.2 * mo.torque_max), np.full(m, torque),
+            np.where(np.arange(m) == i, nose, 0.0))
+        text = diagnose_slack(grid, None, params, sol)
+        s_mid = 0.5 * (grid.s[i] + grid.s[i + 1])
+        assert f"at s = {s_mid:,.0f} m" in text and needle in text and "at 3.0 m/s" in text
+        if i == corner:
+            radius = 2 / abs(grid.curvature[i] + grid.curvature[i + 1])
+            assert f"turn at s = {s_mid:,.0f} m (R = {radius:,.0f} m)" in text
+            assert f"{1.4 * ac.nose_force_max / 1e3:.1f} kN > " in text
+        else:
+            assert f"straight at s = {s_mid:,.0f} m" in text
+            assert f"{1.3 * mo.torque_max / 1e3:.1f} kN m > its limit" in text

@@ -135,6 +135,13 @@ def test_path_stamps_are_deadlines_and_repeated_poses_stops():
     assert route.dwell.tolist() == [0.0, 30.5, 0.0, 0.0]
     # the header's own stamp on a pose is no deadline, nor are a stop's stamps
     assert deadline.tolist() == [0, 0, 0, 700_000_000_000]
+    # a run of three poses at one place: one stop, the dwells add up (10 s + 20.5 s)
+    points.insert(2, (400, 0))
+    stamps[2:2] = [Time(sec=210)]
+    route, deadline = path_to_route(_path(points, stamps), "map")
+    assert route.x.tolist() == [0, 400, 400, 700]
+    assert route.dwell.tolist() == [0.0, 30.5, 0.0, 0.0]
+    assert deadline.tolist() == [0, 0, 0, 700_000_000_000]
 
 
 def test_path_without_stamps_has_no_deadlines_or_stops():
