@@ -12,10 +12,11 @@ import os
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # threading slows banded solves here
 
-import platform  # noqa: E402
 import statistics  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
+
+from machine import describe  # noqa: E402
 
 from taxi_planner import plan as plan_module  # noqa: E402
 from taxi_planner.apps.table2 import table2_params  # noqa: E402
@@ -48,13 +49,8 @@ def run(route, params: Params, repeats: int) -> tuple[float, dict, list]:
 
 
 def main() -> None:
-    import clarabel
-    import cvxpy
-
     repeats = int(sys.argv[1]) if len(sys.argv) > 1 else 3
-    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, python "
-          f"{platform.python_version()}, cvxpy {cvxpy.__version__}, clarabel "
-          f"{clarabel.__version__}; medians of {repeats}")
+    print(f"machine: {describe('cvxpy', 'clarabel')}; medians of {repeats}")
     print(f"{'setup':>8} {'solver':>9} {'end to end s':>12} {'solves':>6} {'build ms':>9} "
           f"{'solve ms':>9} {'time s':>11} {'fuel kg':>10}")
     route = load_route("reference")

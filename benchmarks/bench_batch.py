@@ -18,12 +18,13 @@ import argparse
 import io
 import json
 import os
-import platform
 import statistics
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from machine import describe
 
 from taxi_planner.apps.batch import BatchOptions, import_ray, run_batch
 from taxi_planner.apps.batch_worker import PlannerWorker
@@ -63,8 +64,7 @@ def main() -> int:
     os.environ.setdefault("RAY_worker_niceness", "0")  # as taxi-plan batch starts a local Ray
     ray.init(num_cpus=max(args.workers), include_dashboard=False, logging_level="ERROR",
              log_to_driver=False, object_store_memory=128 * 1024**2)
-    results = {"machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} "
-                          f"CPUs, Python {platform.python_version()}, Ray {ray.__version__}",
+    results = {"machine": describe("ray"),
                "movements": len(features), "load_average_before": load_before, "runs": []}
     with tempfile.TemporaryDirectory() as tmp:
         day = Path(tmp) / "slice.geojson"

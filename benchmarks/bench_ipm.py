@@ -14,7 +14,6 @@ import os
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # threads made banded factors 6x slower
 
-import platform  # noqa: E402
 import statistics  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
@@ -26,6 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "test"))
 
 from ipm_problems import clarabel_solve, planning_problem, reference_grid  # noqa: E402
+from machine import describe  # noqa: E402
 
 from taxi_planner.apps.table2 import table2_params  # noqa: E402
 from taxi_planner.params import Params  # noqa: E402
@@ -115,14 +115,7 @@ def plan_rows() -> None:
 
 
 def main() -> None:
-    import clarabel
-    import numba
-
-    print(f"machine: {platform.machine()}, {platform.processor() or 'cpu'}, "
-          f"{os.cpu_count()} cores, python {platform.python_version()}, "
-          f"clarabel {clarabel.__version__}, numba {numba.__version__} "
-          f"(compiled: {ipm_kernels.USE_COMPILED}), OPENBLAS_NUM_THREADS="
-          f"{os.environ['OPENBLAS_NUM_THREADS']}")
+    print(f"machine: {describe('clarabel', 'numba')} (compiled: {ipm_kernels.USE_COMPILED})")
     compile_s, cached_s = cold_start()
     print(f"numba cold start: {compile_s:.2f} s compiling; {cached_s:.2f} s loading the cache")
     conic_rows()

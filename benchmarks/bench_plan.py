@@ -21,15 +21,13 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # threads slow the banded so
 
 import argparse  # noqa: E402
 import json  # noqa: E402
-import platform  # noqa: E402
 import statistics  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from functools import partial  # noqa: E402
-from importlib.metadata import version  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-from machine import cpu_model  # noqa: E402
+from machine import describe  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
 
@@ -66,21 +64,7 @@ def median_time(fn, repeats: int) -> tuple[float, object]:
 
 
 def machine() -> str:
-    import clarabel
-    import cvxpy
-    import numpy
-    import scipy
-
-    cpu = cpu_model()
-    try:
-        import numba
-        jit = f"numba {numba.__version__}"
-    except ImportError:
-        jit = "no numba"
-    return (f"{cpu}, {os.cpu_count()} cores, python {platform.python_version()}, numpy "
-            f"{numpy.__version__}, scipy {scipy.__version__}, cvxpy {cvxpy.__version__}, "
-            f"clarabel {clarabel.__version__}, {jit}, toppra {version('toppra')}, "
-            f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}")
+    return describe("numpy", "scipy", "cvxpy", "clarabel", "numba", "toppra")
 
 
 def row(plan, wall: float) -> dict:

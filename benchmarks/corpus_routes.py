@@ -17,10 +17,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import time
 from collections import Counter
 from pathlib import Path
+
+from machine import describe
 
 from taxi_planner.errors import InfeasibleError, InputError, VerificationError
 from taxi_planner.params import Params
@@ -84,8 +85,7 @@ def main() -> None:
     ap.add_argument("--json", help="write the records to this file")
     args = ap.parse_args()
     params = Params()
-    print(f"machine: {platform.processor() or platform.machine()}, "
-          f"Python {platform.python_version()}")
+    print(f"machine: {describe()}")
     print("| route | outcome | length [m] | points | min R [m] | max dev [m] | pushback [m] "
           "| time [s] | fuel [kg] | max temp. [degC] | max steer [deg] | max steer rate [deg/s] "
           "| max jerk [m/s^3] | reversals F_yf / T_diff | wall [s] |")

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import subprocess
 import sys
 import tempfile
@@ -35,6 +34,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
+from machine import describe
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 REL_TOL = 1e-3
@@ -131,8 +131,7 @@ def main() -> None:
     routes = [r for d in ("routes", "routes_osm") for r in sorted((DATA / d).glob("*.geojson"))]
     if not routes:
         sys.exit(f"no routes under {DATA}")
-    print(f"machine: {platform.machine()}, Python {platform.python_version()}, "
-          f"{len(routes)} routes, {args.jobs} at a time")
+    print(f"machine: {describe()}, {len(routes)} routes, {args.jobs} at a time")
     with tempfile.TemporaryDirectory() as tmp, ThreadPoolExecutor(args.jobs) as pool:
         records = list(pool.map(lambda r: run_one(r, Path(tmp)), routes))
     for r in records:
