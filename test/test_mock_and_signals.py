@@ -1,5 +1,6 @@
 """mock_aircraft's topics over DDS, and the console scripts' --ros-args and SIGINT."""
 
+import dataclasses
 import os
 import signal
 import subprocess
@@ -112,6 +113,28 @@ def test_mock_aircraft_topics():
         assert {"cross_track_error_m", "along_track_error_m", "arrived", "route_stamp",
                 "setpoints_stamp"} <= set(values)
         assert loop.got["status"][-1].status[0].level == DiagnosticStatus.OK
+    finally:
+        loop.close()
+
+
+def test_each_temperature_topic_carries_its_motors_value():
+    """motor_temperature/left is the left motor's: set apart mid-run (61 and 83 degC) on a
+    straight, where both motors heat alike and the gap only cools by eq. (13), the right
+    one stays the hotter by at most the 22 K set."""
+    loop = Loop(planner_overrides=[], mock_overrides=[Parameter("time_scale", value=20.0)])
+    try:
+        got = loop.got
+        loop.publish("route", route_to_path(line_route(), "map",
+                                            loop.probe.get_clock().now().to_msg()))
+        loop.spin_until(lambda: loop.mock.mock is not None and len(got["odom"]) > 5, 60,
+                        "the mock driving")
+        loop.mock.mock.state = dataclasses.replace(loop.mock.mock.state, theta_l=61.0,
+                                                   theta_r=83.0)
+        loop.spin_until(lambda: got["left"][-1].temperature > 40.0
+                        and got["right"][-1].temperature > 40.0, 30,
+                        "temperatures after the change")
+        gap = got["right"][-1].temperature - got["left"][-1].temperature
+        assert 15.0 < gap <= 22.0, gap
     finally:
         loop.close()
 
