@@ -154,6 +154,9 @@ def test_a_repeated_pattern_of_one_grid_reuses_the_solver(corner_solve, monkeypa
     assert len(made) == 2 and other.objective == first.objective  # a fresh solve, the same
     no_budget = clarabel_backend.solve(other_grid, *args[1:4], None, *args[5:], **kwargs)
     assert len(made) == 3 and no_budget.objective < first.objective  # a pattern of its own
+    kept = clarabel_backend._REUSE
+    del other_grid
+    assert kept._solver is None  # the grid gone, the solver is not kept for it
 
 
 def test_readout_of_a_solve(corner_solve):

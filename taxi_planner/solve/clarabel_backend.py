@@ -80,7 +80,12 @@ class _Reuse:
 
     def keep(self, owner, key: tuple, solver) -> None:
         with self._lock:
-            self._owner, self._key, self._solver = weakref.ref(owner), key, solver
+            self._owner, self._key, self._solver = weakref.ref(owner, self._forget), key, solver
+
+    def _forget(self, ref: weakref.ref) -> None:
+        """The owner is gone (its plan is done): the kept solver's memory goes with it."""
+        if ref is self._owner:
+            self._solver = None
 
 
 _REUSE = _Reuse()
