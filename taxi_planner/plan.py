@@ -374,11 +374,8 @@ def solve_sequential(grid: Grid, params: Params, start_acceleration: float | Non
         b_hat[rest_nodes(grid, params.planner)] = 0.0
         force_hat = sol.nose_force
         # next linearisation point: under-relaxed, which damps two-cycles and keeps the
-        # fixed points (where solution and point agree); not once the objective has settled
-        # (a two-cycle would move it), where only the linearisation's consistency is left to
-        # close and the undamped step closes it faster (the residual halves per relaxed step)
-        relax = RELAX_AFTER <= iteration and change > SEQ_TOL
-        w = RELAXATION if relax else 1.0
+        # fixed points (where solution and point agree)
+        w = 1.0 if iteration < RELAX_AFTER else RELAXATION
         a_hat, b_lin = w * sol.a + (1 - w) * a_hat, w * sol.b + (1 - w) * b_lin
         if sideslip:
             beta_lin = w * sol.beta + (1 - w) * beta_lin
