@@ -1,0 +1,210 @@
+"""plan.verify, the independent check of every solver answer, on wrong answers.
+
+Two real answers on the short route (test_small_routes.SHORT) are caught on their way
+through plan_route: the paper's model with the power line (28) and a binding heat budget,
+and the default models (exact power (12), sideslip, the temperature, steering and jerk
+limits). Each passes verify as solved; each test below changes one quantity of the plan, of
+the solver's answer or of the grid just beyond its tolerance, and verify must name it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from conftest import PAPER
+from test_small_routes import HEAT, SHORT
+
+from taxi_planner import plan as plan_module
+from taxi_planner.errors import VerificationError
+from taxi_planner.params import Params
+from taxi_planner.route.load import RouteInput
+
+
+@pytest.fixture(scope="module")
+def answers():
+    """{"line": (plan, solution), "full": (plan, solution)}, as verify saw them."""
+    x, y = SHORT.points()
+    route = RouteInput(x, y, "short")
+    seen = []
+
+    def spy(plan, sol, start_acceleration=None):
+        seen.append((plan, sol))
+        return verify(plan, sol, start_acceleration)
+
+    verify = plan_module.verify
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(plan_module, "verify", spy)
+        line = plan_module.plan_route(route, PAPER.replace(
+            "planner", power_model="line", epsilon=0.0, heat_limit=HEAT))
+        full = plan_module.plan_route(route, Params())
+    return {"line": seen[0], "full": seen[-1], "plans": (line, full)}
+
+
+def changed(plan, **arrays):
+    """A copy of plan with some arrays replaced by copies changed in place by functions."""
+    out = dataclasses.replace(plan, summary=dict(plan.summary))
+    for key, change in arrays.items():
+        value = getattr(plan, key).copy()
+        change(value)
+        setattr(out, key, value)
+    return out
+
+
+def refused(plan, sol, match, start_acceleration=None):
+    with pytest.raises(VerificationError, match=match):
+        plan_module.verify(plan, sol, start_acceleration)
+
+
+@pytest.mark.parametrize("which", ["line", "full"])
+def test_the_solved_answers_pass(answers, which):
+    plan, sol = answers[which]
+    assert plan is answers["plans"][0 if which == "line" else 1]
+    plan_module.verify(plan, sol)
+    # both at the nose-gear bound, the default one at the torque bound (11) as well: a
+    # tighter check would refuse them
+    mo, ac = plan.params.motor, plan.params.aircraft
+    assert np.abs(plan.nose_gear_force).max() == pytest.approx(ac.nose_force_max, rel=1e-4)
+    if which == "full":
+        tq = np.maximum(np.abs(plan.torque_left), np.abs(plan.torque_right))
+        assert tq.max() == pytest.approx(mo.torque_max, rel=1e-4)
+
+
+def test_time_fuel_and_heat_against_the_solvers(answers):
+    plan, sol = answers["line"]
+    refused(plan, dataclasses.replace(sol, travel_time=sol.travel_time * (1 + 1e-3)),
+            r"time [\d.]+ s vs solver")
+    refused(plan, dataclasses.replace(sol, travel_time=sol.travel_time * (1 - 1e-3)),
+            r"time [\d.]+ s vs solver")
+    refused(plan, dataclasses.replace(sol, drive_fuel=sol.drive_fuel * 1.01), "drive fuel")
+    refused(plan, dataclasses.replace(sol, drive_fuel=sol.drive_fuel * 0.99), "drive fuel")
+    # the plan's heat above the solver's epigraph value (left, then right alone)
+    h_l, h_r = sol.heat
+    refused(plan, dataclasses.replace(sol, heat=(h_l * 0.99, h_r)), "heat left .* vs solver")
+    refused(plan, dataclasses.replace(sol, heat=(h_l, h_r * 0.99)), "heat right .* vs solver")
+    plan_module.verify(plan, dataclasses.replace(sol, heat=(h_l * 1.01, h_r * 1.01)))
+    # the budget itself
+    over = dataclasses.replace(plan, heat_limit=plan.summary["heat_left"] / 1.01)
+    refused(over, sol, "heat left .* exceeds limit")
+    over = dataclasses.replace(plan, heat_limit=plan.summary["heat_right"] / 1.01)
+    refused(over, sol, "exceeds limit")
+
+
+@pytest.mark.parametrize("which", ["line", "full"])
+def test_equations_of_motion(answers, which):
+    plan, sol = answers[which]
+    m_g = plan.params.aircraft.mass * plan.params.aircraft.gravity
+    tol = plan_module.RESIDUAL_TOL[plan.cornering_model] * m_g
+    r_r = plan.params.aircraft.wheel_radius
+    j = plan.grid.n_points // 3
+
+    def more_torque(x):
+        x[j] += 10 * tol * r_r
+
+    refused(changed(plan, torque_left=more_torque, torque_right=more_torque), sol,
+            r"eq\. \(23\) residual")
+
+    def more_force(x):
+        x[j] += 10 * tol
+
+    refused(changed(plan, nose_gear_force=more_force), sol, r"eq\. \(24\) residual")
+    refused(changed(plan, nose_gear_force=more_force), sol, r"eq\. \(25\) residual")
+
+    def faster(v):
+        v[j] += 0.01
+
+    refused(changed(plan, v=faster), sol, r"eq\. \(18\) residual")
+
+
+def test_bounds(answers):
+    plan, sol = answers["line"]
+    mo, ac = plan.params.motor, plan.params.aircraft
+    line = mo.torque_max - mo.power_slope * (plan.v**2 - mo.power_knee)
+    below = np.minimum(line[:-1], line[1:])
+    j = int(np.argmin(below))  # the fastest interval: the line (28) far below T_max
+    assert below[j] < 0.95 * mo.torque_max
+
+    def over_the_line(x):
+        x[j] = below[j] + 20 * plan_module.BOUND_TOL * mo.torque_max
+
+    refused(changed(plan, torque_right=over_the_line), sol, r"power line \(28\) violated")
+
+    def over_t_max(x):
+        x[j] = -mo.torque_max * (1 + 20 * plan_module.BOUND_TOL)
+
+    refused(changed(plan, torque_left=over_t_max), sol, r"torque bound \(11\) violated")
+
+    def over_f_max(x):
+        x[j] = ac.nose_force_max * (1 + 20 * plan_module.BOUND_TOL)
+
+    refused(changed(plan, nose_gear_force=over_f_max), sol, "nose-gear force bound violated")
+    k = int(np.argmax(plan.v))
+    limit = plan.grid.speed_limit.copy()
+    limit[k] = plan.v[k] * (1 - 20 * plan_module.BOUND_TOL)
+    refused(dataclasses.replace(plan, grid=dataclasses.replace(plan.grid, speed_limit=limit)),
+            sol, r"speed limit \(34\) violated")
+    # the exact power (12), on the plan that plans with it
+    plan, sol = answers["full"]
+
+    def over_p_max(x):
+        x[j] = -plan.params.motor.power_max * (1 + 1e-3)
+
+    refused(changed(plan, power_right=over_p_max), sol, r"power bound \(12\) violated")
+
+
+def test_flyability_limits(answers):
+    plan, sol = answers["full"]
+    mo, ac, pl = plan.params.motor, plan.params.aircraft, plan.params.planner
+    j = plan.grid.n_points // 2
+    rise = mo.temperature_max - mo.ambient_temperature
+
+    def hot(x):
+        x[j] = mo.temperature_max + 3 * plan_module.LIMIT_TOL * rise
+
+    refused(changed(plan, temperature_right=hot), sol, "motor temperature")
+    refused(changed(plan, temperature_left=hot), sol, "motor temperature")
+
+    def steer(x):
+        x[j] = -ac.steering_angle_max * (1 + 3 * plan_module.LIMIT_TOL)
+
+    refused(changed(plan, steering_angle=steer), sol, "steering angle")
+    # a step of the steering angle between two intervals, within the angle's bound
+    dt = np.diff(plan.t)
+    step = 3 * ac.steering_rate_max * 0.5 * (dt[j - 1] + dt[j])
+
+    def steer_step(x):
+        x[j] = x[j - 1] + step
+
+    assert abs(plan.steering_angle[j - 1] + step) < ac.steering_angle_max
+    refused(changed(plan, steering_angle=steer_step), sol, "steering rate")
+
+    def jolt(a):
+        a[j] = a[j - 1] + 3 * pl.jerk_max * 0.5 * (dt[j - 1] + dt[j])
+
+    refused(changed(plan, a=jolt), sol, "jerk")
+    # the start state's acceleration, held within the jerk limit on the first interval
+    first = pl.jerk_max * (plan.t[1] - plan.t[0]) / 2
+    plan_module.verify(plan, sol, float(plan.a[0]) + 0.9 * first)
+    refused(plan, sol, "first acceleration", float(plan.a[0]) + 1.1 * first)
+    refused(plan, sol, "first acceleration", float(plan.a[0]) - 1.1 * first)
+
+
+def test_deadlines_and_stops(answers):
+    plan, sol = answers["line"]
+    g = plan.grid
+    deadline = np.full(g.n_points, np.nan)
+    k = g.n_points // 2
+    deadline[k] = plan.t[k] * (1 + 1e-5)  # met (within REL_TOL: 1e-4)
+    plan_module.verify(dataclasses.replace(plan, grid=dataclasses.replace(g, deadline=deadline)),
+                       sol)
+    deadline[k] = plan.t[k] * (1 - 1e-3)
+    refused(dataclasses.replace(plan, grid=dataclasses.replace(g, deadline=deadline)), sol,
+            r"arrival [\d.]+ s at s = .* after its deadline")
+    # a hold-short stop where the solver's speed is not zero
+    dwell = np.zeros(g.n_points)
+    dwell[k] = 1.0
+    assert sol.b[k] > 1.0
+    stop = dataclasses.replace(plan, grid=dataclasses.replace(g, dwell=dwell),
+                               t=plan.t + np.where(np.arange(g.n_points) > k, 1.0, 0.0))
+    refused(stop, sol, "not zero at a hold-short stop")
