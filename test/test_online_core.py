@@ -179,6 +179,55 @@ def test_stops_and_a_deadline_together(stop_plan):
     assert np.all(plan.v[plan.grid.stops] == 0.0)
 
 
+def test_resample_stands_still_at_each_stop(stop_plan):
+    """plan.resample with hold-short stops: during each dwell no speed, acceleration or
+    effort; while driving, each sample lies on its interval's constant-acceleration motion
+    from the node's departure (t = depart + 2 (s - s_k) / (v_k + v)) with its held efforts."""
+    _, plan = stop_plan
+    g = plan.grid
+    out = resample(plan, 0.25)
+    t, depart = out["t"], plan.departures()
+    np.testing.assert_array_equal(depart, plan.t + g.dwell)
+    k = np.clip(np.searchsorted(plan.t, t, side="right") - 1, 0, g.n_points - 2)
+    standing = t < depart[k]
+    assert standing.sum() >= round(g.dwell.sum() / 0.25) - 2
+    for key in ("v", "a", "torque_left", "torque_right", "nose_gear_force"):
+        assert np.all(out[key][standing] == 0.0), key
+    np.testing.assert_array_equal(out["s"][standing], g.s[k[standing]])
+    drive = ~standing
+    for key in ("torque_left", "torque_right", "nose_gear_force", "a"):
+        np.testing.assert_array_equal(out[key][drive], getattr(plan, key)[k[drive]])
+    assert np.abs(out["torque_left"][drive]).max() > 1000.0
+    v_k = plan.v[k[drive]]
+    np.testing.assert_allclose(t[drive], depart[k[drive]] + 2 * (out["s"][drive] - g.s[k[drive]])
+                               / np.maximum(v_k + out["v"][drive], 1e-12), atol=1e-6)
+    b = v_k**2 + 2 * plan.a[k[drive]] * (out["s"][drive] - g.s[k[drive]])
+    np.testing.assert_allclose(out["v"][drive] ** 2, b, atol=1e-9)
+
+
+def test_plan_json_carries_the_plans_values(unconstrained, deadline_plan):
+    """Plan.to_dict (the CLI's plan JSON): the status, the objective with its deadlines, the
+    summary, the parameters, the grid and the solution arrays, value for value; the
+    sideslip is in the solution because the default cornering model has one."""
+    due, plan = deadline_plan
+    out = json.loads(json.dumps(plan.to_dict()))
+    assert out["status"] == "optimal" and out["cornering_model"] == "sideslip"
+    k = int(plan.grid.deadline_nodes[-1])
+    assert out["objective"] == {"epsilon": 0.0, "heat_limit": None, "deadlines": [
+        {"s_m": plan.grid.s[k], "arrive_by_s": due}]}
+    assert out["summary"]["fuel_kg"] == plan.summary["fuel_kg"]
+    assert out["parameters"] == json.loads(json.dumps(plan.params.to_dict()))
+    assert out["grid"]["s"] == plan.grid.s.tolist()
+    assert set(out["solution"]) == {"t", "v", "a", "torque_left", "torque_right",
+                                    "nose_gear_force", "steering_angle", "main_gear_force_left",
+                                    "main_gear_force_right", "sideslip"}
+    for key, values in out["solution"].items():
+        assert values == getattr(plan, key).tolist(), key
+    assert np.abs(plan.sideslip).max() > 1e-4
+    # without deadlines the objective has none
+    assert "deadlines" not in unconstrained[0].to_dict()["objective"]
+
+
 def test_start_state_mid_route(unconstrained):
     full, _ = unconstrained
     s0, v0 = 250.0, 5.0

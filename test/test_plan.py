@@ -141,6 +141,7 @@ def test_resample_fixed_step(plan_C):
     (constant acceleration), so the time to reach s from node k is 2 (s - s_k) / (v_k + v(s))."""
     out = resample(plan_C, 0.5)
     g = plan_C.grid
+    assert out["t"][0] == 0.0 and 0.0 < np.diff(out["t"])[-1] <= 0.5 + 1e-12
     assert np.all(np.diff(out["t"]) > 0)
     np.testing.assert_allclose(np.diff(out["t"])[:-1], 0.5)
     assert out["t"][-1] == pytest.approx(plan_C.t[-1])
@@ -165,6 +166,31 @@ def test_resample_fixed_step(plan_C):
     assert steps > 0 and np.abs(out["steering_rate"]).max() <= steps * (1 + 1e-12)
     lin = np.interp(out["t"], t_mid, delta)
     assert np.abs(out["steering_angle"] - lin).max() <= steps * np.diff(t_mid).max() / 4
+    # exactly: blended_steering through (0, delta_0), the midpoints and (t_end, delta_last)
+    knots = np.concatenate([[0.0], t_mid, [plan_C.t[-1]]])
+    angle, rate = blended_steering(knots, np.concatenate([delta[:1], delta, delta[-1:]]),
+                                   out["t"])
+    np.testing.assert_array_equal(out["steering_angle"], angle)
+    np.testing.assert_array_equal(out["steering_rate"], rate)
+    # the path and the sideslip at each sample's s, linear between the nodes
+    for key, nodes in (("x", g.x), ("y", g.y), ("heading", g.heading),
+                       ("sideslip", plan_C.sideslip)):
+        np.testing.assert_allclose(out[key], nodes[k] + (nodes[k + 1] - nodes[k])
+                                   * (out["s"] - g.s[k]) / g.ds[k], rtol=0, atol=1e-9)
+    assert np.ptp(out["x"]) > 100 and np.ptp(out["y"]) > 100 and np.ptp(out["heading"]) > 1
+
+
+def test_resample_period_and_the_last_step(plan_C):
+    """The period must be positive; a last sample within 1e-9 s of the end is the end (no
+    second sample a fraction of a nanosecond later)."""
+    for bad in (0.0, -0.5):
+        with pytest.raises(ValueError, match="period must be positive"):
+            resample(plan_C, bad)
+    end = plan_C.t[-1]
+    period = (end - 5e-10) / 400
+    out = resample(plan_C, period)
+    assert out["t"].size == 401 and out["t"][-1] == pytest.approx(end, abs=1e-9)
+    assert np.diff(out["t"]).min() > 0.99 * period
 
 
 @settings(max_examples=50, deadline=None, derandomize=True)
@@ -191,6 +217,15 @@ def test_blended_steering_is_c1_and_keeps_the_rate(spans, angles):
     np.testing.assert_allclose(integral, value, atol=2 * knots.size * dt * step / 8 + 1e-9)
     # and the angle ends and starts on the lines
     assert value[0] == pytest.approx(angle[0]) and value[-1] == pytest.approx(angle[-1])
+
+
+def test_plan_json_of_the_paper_model_has_no_sideslip(plan_C):
+    """The paper's cornering model has no sideslip: the plan JSON's solution leaves it out
+    (test_online_core checks a plan with one)."""
+    out = plan_C.to_dict()
+    assert out["cornering_model"] == "paper" and "sideslip" not in out["solution"]
+    assert out["solution"]["v"] == plan_C.v.tolist()
+    assert out["objective"] == {"epsilon": 0.0, "heat_limit": None}
 
 
 def test_grid_plan_reuses_grid(plan_C):

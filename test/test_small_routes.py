@@ -252,3 +252,20 @@ def test_power_limited_torque_is_eq_12():
     outer = 1 + ac.half_track * np.abs(kappa)
     np.testing.assert_allclose(torque * outer * np.sqrt(b) / ac.wheel_radius, mo.power_max,
                                rtol=1e-12)
+
+
+def test_one_convex_solve_only_without_limits(short_route, short_plans):
+    """The paper's model with the power line (28) and no flyability limit is one convex
+    solve; each flyability limit alone makes it the sequential loop (at least two solves:
+    its stopping test compares two objectives)."""
+    assert [short_plans[k].summary["iterations"] for k in ("T", "C", "HC")] == [1, 1, 1]
+    default = Params()
+    for section, key, value in (("planner", "thermal_limit", "temperature"),
+                                ("planner", "jerk_max", default.planner.jerk_max),
+                                ("aircraft", "steering_angle_max",
+                                 default.aircraft.steering_angle_max),
+                                ("aircraft", "steering_rate_max",
+                                 default.aircraft.steering_rate_max)):
+        plan = plan_route(short_route, LINE.replace(section, **{key: value}).replace(
+            "planner", epsilon=1.0))
+        assert plan.summary["iterations"] >= 2, key

@@ -183,3 +183,39 @@ def test_warm_replan_from_a_hold_off_the_plan(base):
     assert warm.v[0] == 0.0
     for key in ("travel_time_s", "fuel_kg"):
         assert warm.summary[key] == pytest.approx(cold.summary[key], rel=RTOL), key
+
+
+def test_warm_replan_keeps_the_start_states_acceleration(base):
+    """A replan from a state that speeds up where the previous plan brakes: the first
+    interval's acceleration stays within the jerk limit of the state's (the limit binds:
+    the plan's own acceleration there is far off), warm as cold."""
+    share = 0.3
+    start = dataclasses.replace(state_at(base, share), acceleration=0.6)
+    k = int(np.searchsorted(base.grid.s, start.s, side="right")) - 1
+    jerk = Params().planner.jerk_max
+    for warm in (None, base):
+        plan = plan_route(ROUTE, Params(), start=start, warm=warm)
+        assert plan.summary["warm_start"] is (warm is not None)
+        allowed = jerk * (plan.t[1] - plan.t[0]) / 2
+        assert abs(base.a[k] - start.acceleration) > 2 * allowed
+        assert abs(plan.a[0] - start.acceleration) <= allowed * (1 + plan_module.LIMIT_TOL)
+
+
+def test_seed_speeds_within_the_limits_and_the_boundary_speeds(base):
+    """plan._seed_speeds: a seed's b clipped to [0, limit^2], the start and end speeds at the
+    ends, 0 at the stops and no faster than START_ACCELERATION from them."""
+    g = base.grid
+    m = g.n_points // 2
+    dwell = np.zeros(g.n_points)
+    dwell[m] = 10.0
+    grid = dataclasses.replace(g, dwell=dwell)
+    params = Params().replace("planner", start_speed=2.0, end_speed=3.0)
+    cap = g.speed_limit**2
+    b = np.linspace(-1.0, 1.5, g.n_points) * cap.max()
+    out = plan_module._seed_speeds(grid, params, b.copy())
+    assert out[0] == 4.0 and out[-1] == 9.0 and out[m] == 0.0
+    assert np.all(out >= 0.0) and np.all(out <= cap)
+    ramp = 2 * plan_module.START_ACCELERATION * np.abs(g.s - g.s[m])
+    inner = np.arange(1, g.n_points - 1)
+    np.testing.assert_array_equal(out[inner], np.minimum(np.clip(b, 0.0, cap), ramp)[inner])
+    assert np.any((b[inner] > 0) & (b[inner] < 1.0) & (ramp[inner] > 1.0))
