@@ -27,6 +27,17 @@ def test_circle_curvature(radius, sign):
     np.testing.assert_allclose(geo["heading"], sign * s / radius, atol=1e-6)
 
 
+def test_sparse_samples_of_a_circle():
+    """Six points on a quarter circle of 200 m, 63 m apart: the quintic through them has the
+    arc's length to 4e-6 (its own arc length: the table integrates |r'(u)| to 1e-9), and
+    its curvature the circle's to 1 %."""
+    th = np.linspace(0.0, np.pi / 2, 6)
+    path = SmoothPath(200.0 * np.sin(th), 200.0 * (1 - np.cos(th)))
+    assert path.length == pytest.approx(100.0 * np.pi, rel=2e-5)
+    s = np.linspace(0.2, 0.8, 20) * path.length
+    np.testing.assert_allclose(path.sample(s)["curvature"], 1 / 200.0, rtol=1e-2)
+
+
 def test_reference_clothoids_match_analytic_curvature():
     ref = ReferenceRoute()
     path = SmoothPath(*ref.points())
