@@ -30,12 +30,22 @@ def test_circle_curvature(radius, sign):
 def test_sparse_samples_of_a_circle():
     """Six points on a quarter circle of 200 m, 63 m apart: the quintic through them has the
     arc's length to 4e-6 (its own arc length: the table integrates |r'(u)| to 1e-9), and
-    its curvature the circle's to 1 %."""
+    its curvature the circle's to 1 %. Its parameter (the chord) is 0.4 % off arc length
+    here, so the curvature and its rate must be those of s, not of u: the derivatives in s
+    of the heading and of the curvature (central differences, 0.08 m apart; errors 5e-9
+    and 1e-12 of the formulas' values)."""
     th = np.linspace(0.0, np.pi / 2, 6)
     path = SmoothPath(200.0 * np.sin(th), 200.0 * (1 - np.cos(th)))
     assert path.length == pytest.approx(100.0 * np.pi, rel=2e-5)
     s = np.linspace(0.2, 0.8, 20) * path.length
     np.testing.assert_allclose(path.sample(s)["curvature"], 1 / 200.0, rtol=1e-2)
+    s = np.linspace(0.0, path.length, 4001)
+    geo = path.sample(s)
+    inner = slice(2, -2)
+    np.testing.assert_allclose(geo["curvature"][inner], np.gradient(geo["heading"], s)[inner],
+                               rtol=0, atol=1e-7)
+    np.testing.assert_allclose(geo["curvature_rate"][inner],
+                               np.gradient(geo["curvature"], s)[inner], rtol=0, atol=1e-9)
 
 
 def test_reference_clothoids_match_analytic_curvature():
