@@ -78,6 +78,23 @@ def test_grid_spacing_and_speed_limit():
         rel=1e-3)
 
 
+def test_grid_from_a_start_and_with_extra_nodes():
+    """build_grid(start=...) starts at the start (even inside the first interval) and keeps
+    the route's later nodes; extra nodes get a node of their own unless one is within
+    MIN_BREAK_GAP (0.5 m), which takes its place."""
+    path = SmoothPath(np.linspace(0, 1000, 11), np.zeros(11))
+    planner = Planner()
+    full = build_grid(path, planner)
+    for s0 in (2.0, 250.0):
+        grid = build_grid(path, planner, start=s0)
+        assert grid.s[0] == s0
+        np.testing.assert_array_equal(grid.s[1:], full.s[full.s >= s0 + 0.5])
+    np.testing.assert_array_equal(build_grid(path, planner, start=0.0).s, full.s)
+    grid = build_grid(path, planner, extra_nodes=np.array([123.4, full.s[10] + 0.3, 2000.0]))
+    assert grid.n_points == full.n_points + 1 and 123.4 in grid.s
+    np.testing.assert_array_equal(np.setdiff1d(grid.s, [123.4]), full.s)
+
+
 @pytest.mark.parametrize("x,y,needle", [
     ([0.0], [0.0], "at least 2"),
     ([0, 1, np.nan], [0, 0, 0], "pose 2 is not finite"),
