@@ -90,6 +90,9 @@ def test_grid_from_a_start_and_with_extra_nodes():
         assert grid.s[0] == s0
         np.testing.assert_array_equal(grid.s[1:], full.s[full.s >= s0 + 0.5])
     np.testing.assert_array_equal(build_grid(path, planner, start=0.0).s, full.s)
+    # within MIN_BREAK_GAP of the end: the start and the end
+    np.testing.assert_array_equal(build_grid(path, planner, start=full.s[-1] - 0.3).s,
+                                  [full.s[-1] - 0.3, full.s[-1]])
     grid = build_grid(path, planner, extra_nodes=np.array([123.4, full.s[10] + 0.3, 2000.0]))
     assert grid.n_points == full.n_points + 1 and 123.4 in grid.s
     np.testing.assert_array_equal(np.setdiff1d(grid.s, [123.4]), full.s)
