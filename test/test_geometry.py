@@ -93,9 +93,10 @@ def test_grid_from_a_start_and_with_extra_nodes():
     # within MIN_BREAK_GAP of the end: the start and the end
     np.testing.assert_array_equal(build_grid(path, planner, start=full.s[-1] - 0.3).s,
                                   [full.s[-1] - 0.3, full.s[-1]])
-    grid = build_grid(path, planner, extra_nodes=np.array([123.4, full.s[10] + 0.3, 2000.0]))
-    assert grid.n_points == full.n_points + 1 and 123.4 in grid.s
-    np.testing.assert_array_equal(np.setdiff1d(grid.s, [123.4]), full.s)
+    # in the first and the last interval, in between, snapped, and beyond the end
+    new = [2.0, 123.4, full.s[-1] - 2.0]
+    grid = build_grid(path, planner, extra_nodes=np.array(new + [full.s[10] + 0.3, 2000.0]))
+    np.testing.assert_array_equal(grid.s, np.sort(np.concatenate([full.s, new])))
 
 
 @pytest.mark.parametrize("x,y,needle", [
