@@ -5,7 +5,7 @@ from hypothesis import strategies as st
 
 from taxi_planner.errors import InputError
 from taxi_planner.params import Planner
-from taxi_planner.route.geometry import SmoothPath, build_grid, clean_polyline
+from taxi_planner.route.geometry import ProfilePath, SmoothPath, build_grid, clean_polyline
 from taxi_planner.route.reference import ReferenceRoute
 
 
@@ -97,6 +97,21 @@ def test_grid_from_a_start_and_with_extra_nodes():
     new = [2.0, 123.4, full.s[-1] - 2.0]
     grid = build_grid(path, planner, extra_nodes=np.array(new + [full.s[10] + 0.3, 2000.0]))
     np.testing.assert_array_equal(grid.s, np.sort(np.concatenate([full.s, new])))
+
+
+def test_profile_path_curvature_rate_per_piece():
+    """ProfilePath: the curvature is linear between samples; its rate is the slope of the
+    sample interval holding s, at an interior sample the mean of the two meeting there, at
+    the ends the end interval's."""
+    s = np.array([0.0, 10.0, 20.0, 30.0])
+    kappa = np.array([0.0, 0.01, 0.01, 0.0])
+    path = ProfilePath(s, s, np.zeros(4), np.zeros(4), kappa)
+    q = np.array([0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0])
+    geo = path.sample(q)
+    np.testing.assert_allclose(geo["curvature_rate"],
+                               [1e-3, 1e-3, 5e-4, 0.0, -5e-4, -1e-3, -1e-3], rtol=1e-12)
+    np.testing.assert_allclose(geo["curvature"], [0, 0.005, 0.01, 0.01, 0.01, 0.005, 0])
+    np.testing.assert_allclose(geo["x"], q)
 
 
 @pytest.mark.parametrize("x,y,needle", [
