@@ -112,6 +112,12 @@ def test_profile_path_curvature_rate_per_piece():
                                [1e-3, 1e-3, 5e-4, 0.0, -5e-4, -1e-3, -1e-3], rtol=1e-12)
     np.testing.assert_allclose(geo["curvature"], [0, 0.005, 0.01, 0.01, 0.01, 0.005, 0])
     np.testing.assert_allclose(geo["x"], q)
+    # the table (sim.tracking reads it): the samples themselves, with their geometry
+    table = path.table()
+    assert set(table) == {"s", "x", "y", "heading", "curvature", "curvature_rate"}
+    np.testing.assert_array_equal(table["s"], s)
+    np.testing.assert_array_equal(table["curvature"], kappa)
+    np.testing.assert_allclose(table["curvature_rate"], [1e-3, 5e-4, -5e-4, -1e-3])
 
 
 @pytest.mark.parametrize("x,y,needle", [
