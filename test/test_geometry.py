@@ -5,7 +5,13 @@ from hypothesis import strategies as st
 
 from taxi_planner.errors import InputError
 from taxi_planner.params import Planner
-from taxi_planner.route.geometry import ProfilePath, SmoothPath, build_grid, clean_polyline
+from taxi_planner.route.geometry import (
+    ProfilePath,
+    SmoothPath,
+    build_grid,
+    clean_polyline,
+    piece_nodes,
+)
 from taxi_planner.route.reference import ReferenceRoute
 
 
@@ -39,6 +45,11 @@ def test_sparse_samples_of_a_circle():
     assert path.length == pytest.approx(100.0 * np.pi, rel=2e-5)
     s = np.linspace(0.2, 0.8, 20) * path.length
     np.testing.assert_allclose(path.sample(s)["curvature"], 1 / 200.0, rtol=1e-2)
+    # through the points, near the circle between them
+    ends = path.sample(np.array([0.0, path.length]))
+    np.testing.assert_allclose([ends["x"], ends["y"]], [[0.0, 200.0], [0.0, 200.0]], atol=1e-9)
+    geo = path.sample(s)
+    np.testing.assert_allclose(np.hypot(geo["x"], geo["y"] - 200.0), 200.0, atol=0.05)
     s = np.linspace(0.0, path.length, 4001)
     geo = path.sample(s)
     inner = slice(2, -2)
@@ -118,6 +129,25 @@ def test_profile_path_curvature_rate_per_piece():
     np.testing.assert_array_equal(table["s"], s)
     np.testing.assert_array_equal(table["curvature"], kappa)
     np.testing.assert_allclose(table["curvature_rate"], [1e-3, 5e-4, -5e-4, -1e-3])
+
+
+def test_piece_nodes_split_each_piece_by_its_curvature():
+    """piece_nodes: every break a node (one 0.3 m after another dropped), each piece split
+    evenly at ds_curve (2 m) where it curves more than 1/curve_radius (2e-4 1/m) at either
+    end, else at ds_straight (20 m); a curved clothoid at least MIN_CLOTHOID_INTERVALS (3)."""
+    planner = Planner()
+    k1, k2 = 1.5 / planner.curve_radius, 0.5 / planner.curve_radius
+    # straight, clothoid up, arc, a 3 m arc, clothoid down, straight, gentle clothoid, gentle
+    # arc: intervals 5, 15, 50, 2, 15, 7, 1, 5
+    breaks = np.array([0.0, 100.0, 100.3, 130.0, 230.0, 233.0, 263.0, 400.0, 404.0, 500.0])
+    kappa = np.array([0.0, 0.0, 0.01 * k1, k1, k1, k1, 0.0, 0.0, k2, k2])
+    pieces = [(0, 100, 5), (100, 130, 15), (130, 230, 50), (230, 233, 2), (233, 263, 15),
+              (263, 400, 7), (400, 404, 1), (404, 500, 5)]
+    expected = np.concatenate([np.linspace(a, b, n + 1)[:-1] for a, b, n in pieces] + [[500.0]])
+    np.testing.assert_allclose(piece_nodes(breaks, kappa, planner), expected, rtol=0, atol=1e-9)
+    # a curved clothoid shorter than 3 ds_curve: three intervals
+    short = piece_nodes(np.array([0.0, 2.0]), np.array([0.0, k1]), planner)
+    np.testing.assert_allclose(short, [0.0, 2 / 3, 4 / 3, 2.0])
 
 
 @pytest.mark.parametrize("x,y,needle", [
