@@ -10,6 +10,7 @@ from taxi_planner.route.geometry import (
     SmoothPath,
     build_grid,
     clean_polyline,
+    drop_close_nodes,
     piece_nodes,
 )
 from taxi_planner.route.reference import ReferenceRoute
@@ -148,6 +149,15 @@ def test_piece_nodes_split_each_piece_by_its_curvature():
     # a curved clothoid shorter than 3 ds_curve: three intervals
     short = piece_nodes(np.array([0.0, 2.0]), np.array([0.0, k1]), planner)
     np.testing.assert_allclose(short, [0.0, 2 / 3, 4 / 3, 2.0])
+
+
+def test_drop_close_nodes_measures_from_the_last_kept_node_and_the_end():
+    """An interior node is kept if it is at least MIN_BREAK_GAP (0.5 m) after the last kept
+    one and before the end (exactly 0.5 m is enough); the ends are always kept."""
+    s = np.array([0.0, 0.25, 0.625, 1.125, 2.0, 2.25, 4.75, 5.0, 5.25])
+    np.testing.assert_array_equal(drop_close_nodes(s), [0.0, 0.625, 1.125, 2.0, 4.75, 5.25])
+    np.testing.assert_array_equal(drop_close_nodes(np.array([0.0, 1.0, 1.75, 2.0])),
+                                  [0.0, 1.0, 2.0])
 
 
 @pytest.mark.parametrize("x,y,needle", [
