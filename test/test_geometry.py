@@ -130,6 +130,13 @@ def test_profile_path_curvature_rate_per_piece():
     np.testing.assert_array_equal(table["s"], s)
     np.testing.assert_array_equal(table["curvature"], kappa)
     np.testing.assert_allclose(table["curvature_rate"], [1e-3, 5e-4, -5e-4, -1e-3])
+    # with its curvature breaks, build_grid puts a node at each (piece_nodes)
+    planner = Planner(start_speed=0.5, end_speed=0.5)
+    broken = ProfilePath(s, s, np.zeros(4), np.zeros(4), kappa, breaks=[0, 10, 20, 30])
+    np.testing.assert_array_equal(broken.breaks, s)
+    grid = build_grid(broken, planner)
+    np.testing.assert_array_equal(grid.s, piece_nodes(s, kappa, planner))
+    assert np.isin(s, grid.s).all() and grid.s.size == 16
 
 
 def test_piece_nodes_split_each_piece_by_its_curvature():
