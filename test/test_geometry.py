@@ -5,7 +5,14 @@ from hypothesis import strategies as st
 
 from taxi_planner.errors import InputError
 from taxi_planner.params import Planner
-from taxi_planner.route.geometry import SmoothPath, build_grid, clean_polyline
+from taxi_planner.route.geometry import (
+    ProfilePath,
+    SmoothPath,
+    build_grid,
+    clean_polyline,
+    drop_close_nodes,
+    piece_nodes,
+)
 from taxi_planner.route.reference import ReferenceRoute
 
 
@@ -25,6 +32,32 @@ def test_circle_curvature(radius, sign):
     np.testing.assert_allclose(geo["curvature"], sign / radius, rtol=1e-4)
     np.testing.assert_allclose(geo["curvature_rate"], 0.0, atol=1e-6 / radius)
     np.testing.assert_allclose(geo["heading"], sign * s / radius, atol=1e-6)
+
+
+def test_sparse_samples_of_a_circle():
+    """Six points on a quarter circle of 200 m, 63 m apart: the quintic through them has the
+    arc's length to 4e-6 (its own arc length: the table integrates |r'(u)| to 1e-9), and
+    its curvature the circle's to 1 %. Its parameter (the chord) is 0.4 % off arc length
+    here, so the curvature and its rate must be those of s, not of u: the derivatives in s
+    of the heading and of the curvature (central differences, 0.08 m apart; errors 5e-9
+    and 1e-12 of the formulas' values)."""
+    th = np.linspace(0.0, np.pi / 2, 6)
+    path = SmoothPath(200.0 * np.sin(th), 200.0 * (1 - np.cos(th)))
+    assert path.length == pytest.approx(100.0 * np.pi, rel=2e-5)
+    s = np.linspace(0.2, 0.8, 20) * path.length
+    np.testing.assert_allclose(path.sample(s)["curvature"], 1 / 200.0, rtol=1e-2)
+    # through the points, near the circle between them
+    ends = path.sample(np.array([0.0, path.length]))
+    np.testing.assert_allclose([ends["x"], ends["y"]], [[0.0, 200.0], [0.0, 200.0]], atol=1e-9)
+    geo = path.sample(s)
+    np.testing.assert_allclose(np.hypot(geo["x"], geo["y"] - 200.0), 200.0, atol=0.05)
+    s = np.linspace(0.0, path.length, 4001)
+    geo = path.sample(s)
+    inner = slice(2, -2)
+    np.testing.assert_allclose(geo["curvature"][inner], np.gradient(geo["heading"], s)[inner],
+                               rtol=0, atol=1e-7)
+    np.testing.assert_allclose(geo["curvature_rate"][inner],
+                               np.gradient(geo["curvature"], s)[inner], rtol=0, atol=1e-9)
 
 
 def test_reference_clothoids_match_analytic_curvature():
@@ -55,6 +88,83 @@ def test_grid_spacing_and_speed_limit():
     assert grid.speed_limit.min() == pytest.approx(
         min(planner.speed_limit_straight, np.sqrt(planner.lateral_acceleration_max * r_min)),
         rel=1e-3)
+
+
+def test_grid_from_a_start_and_with_extra_nodes():
+    """build_grid(start=...) starts at the start (even inside the first interval) and keeps
+    the route's later nodes; extra nodes get a node of their own unless one is within
+    MIN_BREAK_GAP (0.5 m), which takes its place."""
+    path = SmoothPath(np.linspace(0, 1000, 11), np.zeros(11))
+    planner = Planner()
+    full = build_grid(path, planner)
+    for s0 in (2.0, 250.0):
+        grid = build_grid(path, planner, start=s0)
+        assert grid.s[0] == s0
+        np.testing.assert_array_equal(grid.s[1:], full.s[full.s >= s0 + 0.5])
+    np.testing.assert_array_equal(build_grid(path, planner, start=0.0).s, full.s)
+    # within MIN_BREAK_GAP of the end: the start and the end
+    np.testing.assert_array_equal(build_grid(path, planner, start=full.s[-1] - 0.3).s,
+                                  [full.s[-1] - 0.3, full.s[-1]])
+    # in the first and the last interval, in between, snapped, and beyond the end
+    new = [2.0, 123.4, full.s[-1] - 2.0]
+    grid = build_grid(path, planner, extra_nodes=np.array(new + [full.s[10] + 0.3, 2000.0]))
+    np.testing.assert_array_equal(grid.s, np.sort(np.concatenate([full.s, new])))
+
+
+def test_profile_path_curvature_rate_per_piece():
+    """ProfilePath: the curvature is linear between samples; its rate is the slope of the
+    sample interval holding s, at an interior sample the mean of the two meeting there, at
+    the ends the end interval's."""
+    s = np.array([0.0, 10.0, 20.0, 30.0])
+    kappa = np.array([0.0, 0.01, 0.01, 0.0])
+    path = ProfilePath(s, s, np.zeros(4), np.zeros(4), kappa)
+    q = np.array([0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0])
+    geo = path.sample(q)
+    np.testing.assert_allclose(geo["curvature_rate"],
+                               [1e-3, 1e-3, 5e-4, 0.0, -5e-4, -1e-3, -1e-3], rtol=1e-12)
+    np.testing.assert_allclose(geo["curvature"], [0, 0.005, 0.01, 0.01, 0.01, 0.005, 0])
+    np.testing.assert_allclose(geo["x"], q)
+    # the table (sim.tracking reads it): the samples themselves, with their geometry
+    table = path.table()
+    assert set(table) == {"s", "x", "y", "heading", "curvature", "curvature_rate"}
+    np.testing.assert_array_equal(table["s"], s)
+    np.testing.assert_array_equal(table["curvature"], kappa)
+    np.testing.assert_allclose(table["curvature_rate"], [1e-3, 5e-4, -5e-4, -1e-3])
+    # with its curvature breaks, build_grid puts a node at each (piece_nodes)
+    planner = Planner(start_speed=0.5, end_speed=0.5)
+    broken = ProfilePath(s, s, np.zeros(4), np.zeros(4), kappa, breaks=[0, 10, 20, 30])
+    np.testing.assert_array_equal(broken.breaks, s)
+    grid = build_grid(broken, planner)
+    np.testing.assert_array_equal(grid.s, piece_nodes(s, kappa, planner))
+    assert np.isin(s, grid.s).all() and grid.s.size == 16
+
+
+def test_piece_nodes_split_each_piece_by_its_curvature():
+    """piece_nodes: every break a node (one 0.3 m after another dropped), each piece split
+    evenly at ds_curve (2 m) where it curves more than 1/curve_radius (2e-4 1/m) at either
+    end, else at ds_straight (20 m); a curved clothoid at least MIN_CLOTHOID_INTERVALS (3)."""
+    planner = Planner()
+    k1, k2 = 1.5 / planner.curve_radius, 0.5 / planner.curve_radius
+    # straight, clothoid up, arc, a 3 m arc, clothoid down, straight, gentle clothoid, gentle
+    # arc: intervals 5, 15, 50, 2, 15, 7, 1, 5
+    breaks = np.array([0.0, 100.0, 100.3, 130.0, 230.0, 233.0, 263.0, 400.0, 404.0, 500.0])
+    kappa = np.array([0.0, 0.0, 0.01 * k1, k1, k1, k1, 0.0, 0.0, k2, k2])
+    pieces = [(0, 100, 5), (100, 130, 15), (130, 230, 50), (230, 233, 2), (233, 263, 15),
+              (263, 400, 7), (400, 404, 1), (404, 500, 5)]
+    expected = np.concatenate([np.linspace(a, b, n + 1)[:-1] for a, b, n in pieces] + [[500.0]])
+    np.testing.assert_allclose(piece_nodes(breaks, kappa, planner), expected, rtol=0, atol=1e-9)
+    # a curved clothoid shorter than 3 ds_curve: three intervals
+    short = piece_nodes(np.array([0.0, 2.0]), np.array([0.0, k1]), planner)
+    np.testing.assert_allclose(short, [0.0, 2 / 3, 4 / 3, 2.0])
+
+
+def test_drop_close_nodes_measures_from_the_last_kept_node_and_the_end():
+    """An interior node is kept if it is at least MIN_BREAK_GAP (0.5 m) after the last kept
+    one and before the end (exactly 0.5 m is enough); the ends are always kept."""
+    s = np.array([0.0, 0.25, 0.625, 1.125, 2.0, 2.25, 4.75, 5.0, 5.25])
+    np.testing.assert_array_equal(drop_close_nodes(s), [0.0, 0.625, 1.125, 2.0, 4.75, 5.25])
+    np.testing.assert_array_equal(drop_close_nodes(np.array([0.0, 1.0, 1.75, 2.0])),
+                                  [0.0, 1.0, 2.0])
 
 
 @pytest.mark.parametrize("x,y,needle", [
