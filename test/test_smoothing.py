@@ -110,6 +110,10 @@ def test_corner_speed_limits_and_given_limits():
     assert corner_speed_limit(np.pi / 2, p) == pytest.approx(p.speed_limit_turn_90)
     assert corner_speed_limit(np.pi, p) == pytest.approx(p.speed_limit_turn_90)
     assert corner_speed_limit(0.0, p) == pytest.approx(p.speed_limit_straight)
+    # below 90 deg, linear in the angle: a 30 deg turn a third of the way, 45 deg half-way
+    for turn, share in ((np.pi / 6, 1 / 3), (-np.pi / 4, 0.5)):
+        assert corner_speed_limit(turn, p) == pytest.approx(
+            p.speed_limit_straight + share * (p.speed_limit_turn_90 - p.speed_limit_straight))
     route = RouteInput(np.array([0, 300, 300, 600.0]), np.array([0, 0, 300, 300.0]), "r",
                        speed_limit=np.array([np.nan, 4.0, np.nan, np.nan]))
     grid = prepare_route(route, p).grid
