@@ -10,6 +10,7 @@ from conftest import SHARED
 from taxi_planner.params import Params
 from taxi_planner.plan import plan_route
 from taxi_planner.ros.demo import run_demo
+from taxi_planner.ros.planner_node import ODOM_FRESH
 from taxi_planner.route.load import load_route
 from taxi_planner.sim.disturbances import Disturbances
 
@@ -105,6 +106,11 @@ def test_derating_mid_route_replans_within_the_derated_torque(fuel_optimal):
     assert later, f"no plan after the derating: {result}"
     start = result["plans"][0]["start_s"]
     for plan in later:
-        assert plan["start_s"] - start >= derate_at - 1.0, result  # after the switch
+        # A replan starts from the planner's latest odometry, stamped when it was measured.
+        # The mock publishes a tick's odometry in one burst (TIME_SCALE * 0.02 s = 0.8 s
+        # simulated), and the derating is told by the tracking status of that burst, so the
+        # planner may not have taken the burst's last odometry yet: the start may precede the
+        # derating by up to ODOM_FRESH (older odometry is not replanned from).
+        assert plan["start_s"] - start >= derate_at - ODOM_FRESH, result
         assert plan["peak_torque_nm"] <= k * bound * (1 + 1e-6), result
     _continuous(result)
