@@ -28,7 +28,6 @@ from .route.operators import midpoints
 from .route.prepare import prepare_route
 from .route.schedule import StartState, rest_nodes
 from .solve.backends import solve
-from .solve.cvxpy_backend import BETA_TRUST, LimitRows
 from .solve.diagnose import (
     diagnose_deadline,
     diagnose_infeasible,
@@ -36,6 +35,7 @@ from .solve.diagnose import (
     diagnose_slack,
     diagnose_solver_error,
 )
+from .solve.problem import BETA_TRUST, LimitRows
 from .warm import ReversalRows, ReversalRowsS, Seed, other_route, rows_at_s, seed_from_plan
 
 REL_TOL = 1e-4  # recomputed time / fuel / heat vs the solver's epigraph values
@@ -54,7 +54,7 @@ LIMIT_TOL = 1e-3  # relative: temperature (of its rise), steering and jerk limit
 # replan that coasts to the end: 1e-8 kg against 2e-8 kg from the epigraph's tolerance)
 DRIVE_FUEL_ATOL = 1e-6
 # solved: optimal, or Clarabel's AlmostSolved at its reduced tolerances (a 5e-5 gap, within
-# SEQ_TOL; cvxpy_backend.SOLVER_OPTS); either way the answer is verified independently (verify)
+# SEQ_TOL; solve.problem.SOLVER_OPTS); either way the answer is verified independently (verify)
 SOLVED = ("optimal", "optimal_inaccurate")
 
 

@@ -21,9 +21,9 @@ from taxi_planner.params import SOLVERS, Params
 from taxi_planner.plan import plan_route
 from taxi_planner.route.load import RouteInput
 from taxi_planner.route.reference import ReferenceRoute
-from taxi_planner.solve import conic, cvxpy_backend
+from taxi_planner.solve import conic, problem
 from taxi_planner.solve.backends import AUTO, BACKENDS, backend
-from taxi_planner.solve.cvxpy_backend import LIMIT_WEIGHT, SMOOTHING
+from taxi_planner.solve.problem import LIMIT_WEIGHT, SMOOTHING
 
 REFERENCE = "cvxpy"
 # ipm is held to the reference apart (test_ipm_on_the_sequential_loop_solves): at the
@@ -95,7 +95,7 @@ def same_optimum(call, status: str = "optimal", others: list[str] = OTHERS):
     args, kwargs = call
     with pytest.MonkeyPatch.context() as patch:
         for key, value in TIGHT.items():
-            patch.setitem(cvxpy_backend.SOLVER_OPTS, key, value)
+            patch.setitem(problem.SOLVER_OPTS, key, value)
         ref = backend(REFERENCE)(*args, **kwargs)
         sols = {name: backend(name)(*args, **kwargs) for name in others}
     assert ref.status == status

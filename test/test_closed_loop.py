@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from taxi_planner.apps.table2 import HEAT_LIMIT_HT
+from taxi_planner.compiled import HAVE_NUMBA
 from taxi_planner.params import Params
 from taxi_planner.plan import plan_route, resample
 from taxi_planner.route.geometry import SmoothPath
@@ -12,6 +13,7 @@ from taxi_planner.route.prepare import prepare_route
 from taxi_planner.sim.tracking import MockAircraft, Reference, run_closed_loop
 from taxi_planner.sim.vehicle import (
     STATE,
+    Coefficients,
     Command,
     State,
     derivatives,
@@ -73,6 +75,24 @@ def test_straight_coast_matches_rolling_resistance():
     assert decel == pytest.approx(p.aircraft.rolling_coefficient * p.aircraft.gravity, rel=1e-3)
     assert abs(state.vy) < 1e-9 and abs(state.y) < 1e-9
     assert state.fuel == pytest.approx(p.apu.idle_fuel_flow * 1.0, rel=1e-9)
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="numba not installed: only the Python path exists")
+def test_compiled_vehicle_equals_its_python():
+    """numba's machine code of the RK4 step and the plain Python it compiles give the same
+    state, over random states and commands: turning, power-limited, braking and parked."""
+    from taxi_planner.sim.vehicle import _rk4
+
+    rng = np.random.default_rng(5)
+    c = Coefficients.of(Params())
+    for k in range(200):
+        s = (*rng.uniform(-500, 500, 2), rng.uniform(-3, 3), rng.uniform(0.0, 15.0),
+             rng.uniform(-0.5, 0.5), rng.uniform(-0.2, 0.2), *rng.uniform(15, 150, 2),
+             rng.uniform(0, 10), rng.uniform(0, 3000))
+        args = (tuple(float(v) for v in s), *(float(v) for v in rng.uniform(-2e4, 2e4, 2)),
+                float(rng.uniform(-1.2, 1.2)), float(rng.uniform(0, 5e4) * (k % 3 == 0)),
+                bool(k % 7 == 0), c, float(rng.uniform(-2e3, 2e3)), 0.005, 2)
+        np.testing.assert_allclose(_rk4(*args), _rk4.py_func(*args), rtol=1e-12, atol=1e-12)
 
 
 def test_motor_limits_are_exact():

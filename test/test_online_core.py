@@ -15,7 +15,7 @@ from taxi_planner.params import Params
 from taxi_planner.plan import plan_route, resample, setpoint_arrays
 from taxi_planner.route.load import RouteInput, load_route
 from taxi_planner.route.schedule import StartState
-from taxi_planner.solve import cvxpy_backend
+from taxi_planner.solve import problem
 from taxi_planner.solve.backends import backend
 
 # two right-angle corners and a third straight: 123 grid points, a plan in about 0.3 s
@@ -338,7 +338,7 @@ def test_back_ends_agree_on_deadline_and_stop_problems(monkeypatch, stop_plan):
                        arrive_by=np.array([np.nan, np.nan, np.nan, np.nan, due]))
     calls = _recorded(route, Params(), monkeypatch)
     for key, value in TIGHT.items():
-        monkeypatch.setitem(cvxpy_backend.SOLVER_OPTS, key, value)
+        monkeypatch.setitem(problem.SOLVER_OPTS, key, value)
     for args, kwargs in (calls[0], calls[-1]):
         assert args[0].stops.size == 2 and args[0].deadline_nodes.size == 1
         ref = backend("cvxpy")(*args, **kwargs)

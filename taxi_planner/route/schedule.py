@@ -148,7 +148,7 @@ def rest_nodes(grid, planner) -> np.ndarray:
     state at rest) and the last with planner.end_speed = 0. There sqrt(b) = 0 is a constant,
     not a cone at its tip (where a solver's feasibility tolerance leaves sqrt(b) ~ 1e-4 of
     v_ref and the time epigraph inexact), and the tangents at b (power, interval time) are
-    replaced (cvxpy_backend.power_tangent, model.interval_time_tangent).
+    replaced (solve.problem.power_tangent, model.interval_time_tangent).
     grid: a route.geometry.Grid, planner: params.Planner."""
     first = [0] if planner.start_speed == 0 else []
     last = [grid.n_points - 1] if planner.end_speed == 0 else []

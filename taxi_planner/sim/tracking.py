@@ -8,6 +8,7 @@ law). All plain numpy; the mock aircraft node wraps `MockAircraft`.
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -29,6 +30,8 @@ ARRIVAL_DISTANCE = 0.5  # m before the path's end counts as arrived (a plan may 
 PARK_SPEED = 0.05  # m/s: slower, while the plan stands, the aircraft holds on its brakes
 STOP_SPEED = 0.2  # m/s: stopped after the plan's end also counts as arrived
 BRAKE_GAIN = 1.0  # 1/s: speed feedback on the stopping profile of a hold
+NEAR = 40  # table samples (about 10 m) either side of the last match searched first
+SEARCH = 400  # and, where the nearest of those is at that window's edge, this many
 
 
 @dataclass(frozen=True)
@@ -63,12 +66,25 @@ class Reference:
         share = 0.0 if ds <= 0 else float(np.clip((s - self.s[i - 1]) / ds, 0.0, 1.0))
         return float(self.t[i - 1] + share * (self.t[i] - self.t[i - 1]))
 
+    def __post_init__(self) -> None:
+        # the same arrays as Python lists, for at(): one bisection and five scalar
+        # interpolations per control step instead of five np.interp calls
+        object.__setattr__(self, "_times", self.t.tolist())
+        object.__setattr__(self, "_rows", np.column_stack(
+            [self.s, self.v, self.torque_l, self.torque_r, self.steering]).tolist())
+
     def at(self, t: float) -> tuple[float, float, float, float, float]:
-        """(s, v, T_l, T_r, delta) at time t; held at the final values after the end."""
-        if t >= self.t[-1]:
-            return float(self.s[-1]), 0.0, 0.0, 0.0, float(self.steering[-1])
-        return tuple(float(np.interp(t, self.t, a)) for a in
-                     (self.s, self.v, self.torque_l, self.torque_r, self.steering))
+        """(s, v, T_l, T_r, delta) at time t, linear between the samples (as np.interp);
+        the first sample's before the start, held at the final values after the end."""
+        times, rows = self._times, self._rows
+        if t >= times[-1]:
+            return rows[-1][0], 0.0, 0.0, 0.0, rows[-1][4]
+        i = bisect_right(times, t)
+        if i == 0:
+            return tuple(rows[0])
+        t0, a, b = times[i - 1], rows[i - 1], rows[i]
+        w = (t - t0) / (times[i] - t0)
+        return tuple(x + w * (y - x) for x, y in zip(a, b))
 
 
 @dataclass(frozen=True)
@@ -91,18 +107,23 @@ class PathProjector:
         self._i = 0 if near is None else int(np.argmin((self.x - near[0]) ** 2
                                                       + (self.y - near[1]) ** 2))
 
+    def _nearest(self, x: float, y: float, half: int) -> int:
+        """The nearest table sample within `half` samples of the last match."""
+        lo, hi = max(self._i - half, 0), min(self._i + half, self.s.size)
+        return lo + int(np.argmin((self.x[lo:hi] - x) ** 2 + (self.y[lo:hi] - y) ** 2))
+
     def project(self, x: float, y: float) -> tuple[float, float, float]:
         """(s, cross-track error (m, + left of the path), path heading) at the match."""
-        lo = max(self._i - 400, 0)
-        hi = min(self._i + 400, self.s.size)
-        d2 = (self.x[lo:hi] - x) ** 2 + (self.y[lo:hi] - y) ** 2
-        i = lo + int(np.argmin(d2))
+        i = self._nearest(x, y, NEAR)
+        if i in (max(self._i - NEAR, 0), min(self._i + NEAR, self.s.size) - 1) and \
+                0 < i < self.s.size - 1:  # the minimum is at the window's edge: look wider
+            i = self._nearest(x, y, SEARCH)
         self._i = i
         h = self.heading[i]
         dx, dy = x - self.x[i], y - self.y[i]
         along = dx * math.cos(h) + dy * math.sin(h)
         cross = -dx * math.sin(h) + dy * math.cos(h)
-        return float(np.clip(self.s[i] + along, 0.0, self.length)), cross, h
+        return min(max(float(self.s[i]) + along, 0.0), self.length), cross, float(h)
 
 
 def path_from_poses(x, y, heading, step: float = 0.5) -> ProfilePath:

@@ -12,12 +12,21 @@ from collections.abc import Callable
 from ..model.vehicle import EffortMap
 from ..params import Params
 from ..route.geometry import Grid
-from . import clarabel_backend, cvxpy_backend, ipm_backend
-from .cvxpy_backend import Solution
+from . import clarabel_backend, ipm_backend
+from .problem import Solution
+
+
+def _cvxpy(*args, **kwargs) -> Solution:
+    """cvxpy_backend.solve, imported on first use: cvxpy's import (about 1.5 s, scipy.stats
+    with it) is then paid only by those who plan with the reference model."""
+    from . import cvxpy_backend
+
+    return cvxpy_backend.solve(*args, **kwargs)
+
 
 BACKENDS: dict[str, Callable[..., Solution]] = {
     "clarabel": clarabel_backend.solve,  # direct scipy.sparse build, Clarabel
-    "cvxpy": cvxpy_backend.solve,  # the readable reference model
+    "cvxpy": _cvxpy,  # the readable reference model
     "ipm": ipm_backend.solve,  # direct build, the banded interior-point method (ipm.py)
 }
 AUTO = "clarabel"  # the fastest back end that supports every model

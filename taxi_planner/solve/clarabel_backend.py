@@ -19,7 +19,7 @@ from ..model.vehicle import EffortMap
 from ..params import Params
 from ..route.geometry import Grid
 from .conic import ConicProblem, solve_with
-from .cvxpy_backend import BETA_TRUST, SOLVER_OPTS, LimitRows, Solution
+from .problem import BETA_TRUST, SOLVER_OPTS, LimitRows, Solution
 
 # cvxpy's names for Clarabel's statuses (cvxpy's CLARABEL.STATUS_MAP)
 STATUS = {
@@ -32,7 +32,7 @@ STATUS = {
     "MaxIterations": "user_limit",
     "MaxTime": "user_limit",
 }
-# Beyond the tolerances (cvxpy_backend.SOLVER_OPTS, shared by the back ends): iterative
+# Beyond the tolerances (problem.SOLVER_OPTS, shared by the back ends): iterative
 # refinement of the KKT solves costs about half of each iteration here and does not change
 # the optimum at the requested 1e-6 gap (measured: README, "Solver back ends").
 TUNING = dict(iterative_refinement_enable=False)

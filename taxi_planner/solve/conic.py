@@ -31,8 +31,9 @@ from ..route.operators import (
     interval_second_derivative_matrix,
     midpoints,
 )
+from ..route.schedule import rest_nodes
 from .affine import Affine
-from .cvxpy_backend import (
+from .problem import (
     BETA_MAX,
     BETA_TRUST,
     DEADLINE_WEIGHT,
@@ -44,7 +45,6 @@ from .cvxpy_backend import (
     deadline_rows,
     idle_time_to_slot,
     power_tangent,
-    rest_nodes,
 )
 
 

@@ -16,13 +16,10 @@ from __future__ import annotations
 
 import time
 import warnings
-from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
-import scipy.sparse as sp
 
-from ..model.flyability import REVERSAL_SHARE
 from ..model.vehicle import EffortMap, wheel_speed_factors
 from ..params import Params
 from ..route.geometry import Grid
@@ -32,115 +29,27 @@ from ..route.operators import (
     midpoints,
 )
 from ..route.schedule import rest_nodes
+from .problem import (
+    BETA_MAX,
+    BETA_TRUST,
+    DEADLINE_WEIGHT,
+    LIMIT_WEIGHT,
+    REVERSAL_ROW_SHARE,
+    SMOOTHING,
+    SOLVER_OPTS,
+    LimitRows,
+    Solution,
+    deadline_rows,
+    idle_time_to_slot,
+    power_tangent,
+)
 
 VERBOSE = False
-# Clarabel's 1e-8 defaults sit at the edge of double precision for this problem: the
-# residuals reach 1e-11, then the duality gap stalls between 1e-8 and 1e-6 on round-off.
-# A 1e-6 relative gap is the target. Where the gap stalls just above it (1.6e-6 on the
-# reference route's later solves), Clarabel reports AlmostSolved ("optimal_inaccurate") at
-# its reduced tolerances (a 5e-5 gap, 1e-4 feasibility), inside the sequential loop's SEQ_TOL;
-# every answer is verified independently anyway (plan.verify: bounds to 1e-5 relative).
-# Tighter reduced tolerances turn such stalls into failed solves (MEL_r16 then has no plan).
-SMOOTHING = 1e-5  # weight of the total variation of a (s^2/m) in the scaled objective
-BETA_MAX = 0.8  # rad, physical bound on a free sideslip
-BETA_TRUST = 0.2  # rad, trust region of a free sideslip around its linearisation point
-SOLVER_OPTS = dict(tol_gap_abs=1e-6, tol_gap_rel=1e-6, tol_feas=1e-7)
-REVERSAL_ROW_SHARE = REVERSAL_SHARE * (1 - 1e-3)  # of the bound, a little inside the count's
-LIMIT_WEIGHT = 100.0  # exact L1 penalty per unit of slack on the issue-7 limits (scaled)
-DEADLINE_WEIGHT = 1e3  # the same per unit of deadline slack (of the deadline)
-
-
-@dataclass(frozen=True)
-class LimitRows:
-    """The flyability limits, linearised at the previous iterate (plan.solve_sequential).
-
-    thermal: (decay, gain) per interval of eq. (13) at the previous interval times
-      (model.cooling_factors), or None for no temperature limit.
-    dt_tangent: (dt0, g_lo, g_hi, b_hat), the tangent of the interval times at b_hat
-      (model.interval_time_tangent); needed by the rate limits.
-    steering: (delta0, d_force, d_beta, d_dbeta, force0, beta0, dbeta0), eq. (4) linearised
-      (model.steering_slopes), or None without steering limits.
-    reversal: ((steps, directions) of F_yf, (steps, directions) of T_r - T_l), the rows
-      d (x_k+1 - x_k) >= -10 % of the bound against reversals (model.flyability.reversal_rows,
-      collected by the sequential loop), or None.
-    start_acceleration: the start state's acceleration a0 (m/s^2), or None: with a jerk
-      limit, |a_0 - a0| <= jerk_max dt_0 / 2 on the first interval (dt_0 by dt_tangent).
-    Every limit is elastic with its own slack at LIMIT_WEIGHT: each solve is feasible, and a
-    plan is accepted only with zero slack; the slack says where a limit cannot be met.
-    """
-
-    thermal: tuple | None = None
-    dt_tangent: tuple | None = None
-    steering: tuple | None = None
-    reversal: tuple | None = None
-    start_acceleration: float | None = None
-
-
-@dataclass(frozen=True)
-class Solution:
-    """Raw optimiser output in SI units: b and beta per grid node, a and the efforts per
-    interval (held from node i to node i+1), the slacks per interval or node as their rows."""
-
-    status: str
-    objective: float  # eps * time + (1 - eps) * fuel, in s and kg as eq. (33) mixes them
-    b: np.ndarray  # m^2/s^2
-    a: np.ndarray  # m/s^2, per interval
-    torque_l: np.ndarray  # N m
-    torque_r: np.ndarray  # N m
-    nose_force: np.ndarray  # N
-    travel_time: float  # s, from the solver's epigraph variables
-    drive_fuel: float  # kg, from the solver's epigraph variables
-    heat: tuple[float, float]  # N^2 m^2 s, solver's (left, right); nan if not modelled
-    solve_time: float  # s, Clarabel's own time
-    setup_time: float  # s, building and compiling the problem
-    slack: np.ndarray | None = None  # elastic mode: bound violation per point (of T_max, F_max)
-    beta: np.ndarray | None = None  # rad, the free sideslip where the effort map has one
-    limit_slack: dict | None = None  # name -> slack per point / interval of LimitRows' limits
 
 
 def _rotated_soc(x: cp.Expression, y: cp.Expression, *z: cp.Expression) -> cp.Constraint:
     """Elementwise sum(z_k^2) <= x * y with x, y >= 0, as ||(2 z, x - y)|| <= x + y."""
     return cp.SOC(x + y, cp.vstack([2 * zk for zk in z] + [x - y]), axis=0)
-
-
-def power_tangent(b_hat: np.ndarray, wheel_factor: np.ndarray, params: Params,
-                  stops: np.ndarray | None = None):
-    """Tangent of the exact power limit (12) at b_hat: T <= T0 - k (b - b_hat), per node.
-
-    |T| omega <= P_max with omega = wheel_factor * sqrt(b) / R_R gives
-    |T| <= f(b) = P_max R_R / (wheel_factor sqrt b). f is convex, so its tangent lies below it:
-    a conservative, convex restriction that is exact at b_hat (model notes 7).
-    stops: nodes where b = 0 (hold-short stops): no power there, the cap is T_max (k = 0)
-    instead of the tangent's unbounded slope.
-    """
-    pr = params.motor.power_max * params.aircraft.wheel_radius / np.maximum(wheel_factor, 0.05)
-    b_hat = np.maximum(b_hat, 1e-6)
-    top, k = pr / np.sqrt(b_hat), 0.5 * pr * b_hat**-1.5
-    if stops is not None and stops.size:
-        top[stops], k[stops] = params.motor.torque_max, 0.0
-    return top, k
-
-
-def deadline_rows(grid: Grid, v_ref: float) -> tuple[sp.csr_matrix, np.ndarray]:
-    """The deadlines as rows L d <= r on the inverse interval speeds d (eq. 30's epigraph):
-    per deadline node k, (time to k + the dwell of the stops before k) / T_k <= 1, with the
-    time to k = 2 / v_ref * sum of ds_i d_i over the intervals before k."""
-    nodes = grid.deadline_nodes
-    due = grid.deadline[nodes]
-    before = np.arange(grid.n_points - 1)[None, :] < nodes[:, None]
-    rows = sp.csr_matrix(before * (2 * grid.ds / v_ref)[None, :] / due[:, None])
-    return rows, 1.0 - grid.waited()[nodes] / due
-
-
-def idle_time_to_slot(grid: Grid, travel_time, late_last):
-    """The APU's running time in s that eq. (32) charges idle fuel for. With a deadline at
-    the end (a take-off slot) the APU runs until the slot whether the aircraft waits at the
-    holding point or not: max(T, T_end), which is T_end (1 + late) at the optimum, late being
-    the end row's deadline slack (minimised, and >= T / T_end - 1 by deadline_rows). Without
-    one, the travel time T. Either expression may be affine in cvxpy's or conic's terms."""
-    if grid.deadline_nodes[-1] != grid.n_points - 1:
-        return travel_time
-    return (late_last + 1.0) * float(grid.deadline[-1])
 
 
 def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,

@@ -25,7 +25,7 @@ from ..model.vehicle import (
 from ..params import Params
 from ..route.geometry import Grid
 from .backends import solve
-from .cvxpy_backend import BETA_MAX
+from .problem import BETA_MAX
 
 N_SPEEDS = 200
 NO_SLACK = 1e-6  # elastic slack (units of the bounds) that counts as none

@@ -8,8 +8,8 @@ from functools import partial
 import numpy as np
 
 from .conic import ConicProblem, solve_with
-from .cvxpy_backend import SOLVER_OPTS
 from .ipm import solve_conic
+from .problem import SOLVER_OPTS
 
 # ipm's statuses by the names cvxpy gives them (as clarabel_backend.STATUS)
 STATUS = {"max_iterations": "user_limit", "numerical_error": "solver_error"}
