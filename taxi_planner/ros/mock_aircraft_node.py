@@ -38,6 +38,7 @@ from visualization_msgs.msg import Marker
 from ..errors import InputError
 from ..sim.disturbances import Disturbances
 from ..sim.tracking import MockAircraft, path_from_poses
+from ..sim.vehicle import warm_up
 from .convert import LATCHED, pose_heading, setpoints_to_reference, stamp_text, to_nanoseconds
 from .parameters import NULL, declare_core_parameters, from_ros, read_params, validate_changes
 from .runner import run_node
@@ -142,6 +143,7 @@ class MockAircraftNode(Node):
         self._epoch_ns = time.time_ns()  # simulated time starts at the wall clock's
         self._sim_s = 0.0  # simulated seconds since _epoch_ns
         self._run_start_ns = self._epoch_ns
+        warm_up()  # while a signal still exits at once (ros.runner), not on the first tick
         # the steady clock: this node makes the simulated time, whatever use_sim_time says
         self.create_timer(TICK, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
 

@@ -186,6 +186,12 @@ def _rk4(s: tuple, torque_l: float, torque_r: float, delta: float, brake: float,
     return s
 
 
+def warm_up() -> None:
+    """Compile the step kernel now (with numba: about 2 s the first time, then 0.6 s to load
+    it from numba's cache), so that a running simulation does not stall on its first step."""
+    rk4_step(State(), Command(0.0, 0.0, 0.0), 0.01, Params())
+
+
 def _substeps(state: State, dt: float, params: Params) -> int:
     ac = params.aircraft
     rate = 2.0 * ac.main_cornering_stiffness / (ac.mass * max(abs(state.vx), 0.02))
