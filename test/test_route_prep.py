@@ -13,6 +13,7 @@ from taxi_planner.plan import plan_route
 from taxi_planner.route.geometry import MIN_BREAK_GAP, MIN_CLOTHOID_INTERVALS
 from taxi_planner.route.load import RouteInput, load_route
 from taxi_planner.route.prepare import PUSHBACK_MAX, prepare_route
+from taxi_planner.route.schedule import StartState
 from taxi_planner.route.smoothing import smooth_polyline
 
 SQUARE_S = np.array([[0.0, 0.0], [400.0, 0.0], [400.0, 300.0], [700.0, 300.0]])  # 1 km, 2 x 90
@@ -147,6 +148,79 @@ def test_pushback_at_the_start_and_end_is_left_out_and_reported():
     assert prepared.grid.s[-1] == pytest.approx(900.0, abs=12.0)  # fillet shortcut only
     plan = plan_route(route, Params())
     assert plan.summary["pushback_left_out_m"] == prepared.pushback_left_out_m
+
+
+@pytest.mark.parametrize("end", ["start", "end"])
+def test_a_pushback_at_one_end_only_is_left_out(end):
+    """A stand link of 80 m at the start (or, the route reversed, at the end): cut there and
+    reported, the other end's 0 m; and a route without a pushback reports exactly 0 m."""
+    taxi = np.array([[0.0, 0.0], [500.0, 0.0], [500.0, 400.0]])
+    pts = stand_route(80.0, 170.0, taxi)
+    if end == "end":
+        pts = pts[::-1]
+    prepared = prepare_route(RouteInput(pts[:, 0], pts[:, 1], "one end"), Planner())
+    other = "end" if end == "start" else "start"
+    assert prepared.pushback_left_out_m[end] == pytest.approx(80.0)
+    assert prepared.pushback_left_out_m[other] == 0.0
+    assert prepared.grid.s[-1] == pytest.approx(900.0, abs=12.0)
+    plain = prepare_route(RouteInput(taxi[:, 0], taxi[:, 1], "no pushback"), Planner())
+    assert plain.pushback_left_out_m == {"start": 0.0, "end": 0.0}
+
+
+def test_stops_and_deadlines_on_the_taxi_survive_the_pushbacks_cut():
+    """A stop and a deadline on the forward taxi (none on the pushback that is cut): kept at
+    their vertices, now 80 m less along the route."""
+    taxi = np.array([[0.0, 0.0], [500.0, 0.0], [500.0, 400.0], [900.0, 400.0]])
+    pts = stand_route(80.0, 170.0, taxi)
+    dwell = np.array([0.0, 0.0, 0.0, 30.0, 0.0])
+    arrive = np.array([np.nan, np.nan, np.nan, np.nan, 400.0])
+    route = RouteInput(pts[:, 0], pts[:, 1], "stand", dwell=dwell, arrive_by=arrive)
+    grid = prepare_route(route, Planner()).grid
+    stop = np.flatnonzero(grid.dwell)
+    assert stop.size == 1 and grid.dwell[stop[0]] == 30.0
+    assert grid.s[stop[0]] == pytest.approx(900.0, abs=15.0)  # the corner at (500, 400)
+    assert np.flatnonzero(np.isfinite(grid.deadline)).tolist() == [grid.n_points - 1]
+    assert grid.deadline[-1] == 400.0
+
+
+def test_a_start_state_with_a_schedule_and_given_limits():
+    """Planned from s0 = 350 m with a stop behind it (at 300 m: passed, so it does not apply),
+    a stop ahead, a deadline at the end and a given limit on the third leg: the grid starts
+    at s0, has the one stop ahead, the deadline and the given limit."""
+    x, y = np.array([0.0, 300.0, 300.0, 700.0, 700.0]), np.array([0.0, 0.0, 400, 400, 800])
+    route = RouteInput(x, y, "scheduled", dwell=np.array([0.0, 20.0, 30.0, 0.0, 0.0]),
+                       arrive_by=np.array([np.nan, np.nan, np.nan, np.nan, 500.0]),
+                       speed_limit=np.array([np.nan, np.nan, 4.0, np.nan, np.nan]))
+    grid = prepare_route(route, Planner(), start=StartState(s=350.0)).grid
+    assert grid.s[0] == 350.0
+    stop = np.flatnonzero(grid.dwell)
+    assert stop.size == 1 and grid.dwell[stop[0]] == 30.0
+    assert np.isfinite(grid.deadline).sum() == 1 and grid.deadline[-1] == 500.0
+    third = (grid.s > 720.0) & (grid.s < 1050.0)  # the straight of the third leg
+    assert third.any() and np.allclose(grid.speed_limit[third], 4.0)
+    assert grid.speed_limit.max() == pytest.approx(Planner().speed_limit_straight)
+
+
+def test_a_stop_just_after_the_start_is_refused_not_dropped():
+    """A stop 0.5 m after the route's first vertex falls on the plan's first node: an error
+    that names it, not a stop silently treated as behind the aircraft."""
+    route = RouteInput(np.array([0.0, 0.5, 300.0, 300.0]), np.array([0.0, 0.0, 0.0, 300.0]),
+                       "near", dwell=np.array([0.0, 10.0, 0.0, 0.0]))
+    with pytest.raises(InputError, match=r"near: the stop at s = 0\.0 m is at the start"):
+        prepare_route(route, Planner())
+
+
+def test_given_limits_of_the_first_and_last_vertex():
+    """A vertex's limit applies from it to the next: the first vertex's on the first leg
+    (not the second's), the last vertex's at the end point itself."""
+    x, y = np.array([0.0, 400.0, 400.0]), np.array([0.0, 0.0, 400.0])
+    p = Planner()
+    route = RouteInput(x, y, "limits", speed_limit=np.array([6.0, 4.0, 3.0]))
+    grid = prepare_route(route, p).grid
+    first = (grid.s > 20.0) & (grid.s < 300.0)
+    assert np.allclose(grid.speed_limit[first], 6.0)
+    assert np.allclose(grid.speed_limit[(grid.s > 480.0) & (grid.s < grid.s[-1] - 20.0)], 4.0)
+    assert grid.speed_limit[-1] == 3.0
 
 
 def test_reversal_in_the_middle_stays_an_error():
