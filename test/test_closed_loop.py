@@ -95,6 +95,19 @@ def test_compiled_vehicle_equals_its_python():
         np.testing.assert_allclose(_rk4(*args), _rk4.py_func(*args), rtol=1e-12, atol=1e-12)
 
 
+def test_reference_reads_as_np_interp_of_each_setpoint():
+    """Reference.at (a bisection and scalar interpolation) against np.interp of each array:
+    before the start, at and between samples (uneven steps), and held after the end."""
+    rng = np.random.default_rng(11)
+    t = np.cumsum(np.concatenate([[0.0], rng.uniform(0.1, 1.0, 40)]))
+    cols = rng.normal(size=(5, t.size))
+    ref = Reference(t, *cols)
+    for q in np.concatenate([[-1.0, 0.0], t[1:-1], rng.uniform(0, t[-1], 200)]):
+        want = [np.interp(q, t, c) for c in cols]
+        np.testing.assert_allclose(ref.at(q), want, rtol=1e-12, atol=1e-12)
+    assert ref.at(t[-1] + 5.0) == (cols[0][-1], 0.0, 0.0, 0.0, cols[4][-1])
+
+
 def test_motor_limits_are_exact():
     p = Params()
     mo = p.motor
