@@ -17,8 +17,8 @@ from .problem import Solution
 
 
 def _cvxpy(*args, **kwargs) -> Solution:
-    """cvxpy_backend.solve, imported on first use: cvxpy's import (about 1.5 s, scipy.stats
-    with it) is then paid only by those who plan with the reference model."""
+    """cvxpy_backend.solve, imported on first use: cvxpy's import (0.6-0.7 s on a quiet
+    machine, scipy.stats with it) is then paid only by those who plan with the reference model."""
     from . import cvxpy_backend
 
     return cvxpy_backend.solve(*args, **kwargs)
