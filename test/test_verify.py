@@ -188,6 +188,15 @@ def test_flyability_limits(answers):
     plan_module.verify(plan, sol, float(plan.a[0]) + 0.9 * first)
     refused(plan, sol, "first acceleration", float(plan.a[0]) + 1.1 * first)
     refused(plan, sol, "first acceleration", float(plan.a[0]) - 1.1 * first)
+    # inside the verification tolerance past the bound: accepted, as every limit is
+    plan_module.verify(plan, sol, float(plan.a[0]) + first * (1 + plan_module.LIMIT_TOL / 2))
+    # the first interval's acceleration is the one held to the start's, not the second's
+    start = float(plan.a[0]) + 1.1 * first
+
+    def second_as_start(a):
+        a[1] = start
+
+    refused(changed(plan, a=second_as_start), sol, "first acceleration", start)
 
 
 def test_deadlines_and_stops(answers):
