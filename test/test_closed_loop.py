@@ -13,6 +13,7 @@ from taxi_planner.route.prepare import prepare_route
 from taxi_planner.sim.tracking import MockAircraft, Reference, run_closed_loop
 from taxi_planner.sim.vehicle import (
     STATE,
+    V_CREEP,
     Coefficients,
     Command,
     State,
@@ -106,6 +107,27 @@ def test_reference_reads_as_np_interp_of_each_setpoint():
         want = [np.interp(q, t, c) for c in cols]
         np.testing.assert_allclose(ref.at(q), want, rtol=1e-12, atol=1e-12)
     assert ref.at(t[-1] + 5.0) == (cols[0][-1], 0.0, 0.0, 0.0, cols[4][-1])
+
+
+def test_tyre_saturation_and_creep_in_closed_form():
+    """Eq. (6)'s bounds and the creep fade, from single derivative evaluations: with no yaw
+    and no sideslip only the nose tyre slips, and at 0.5 rad of steering it saturates at mu
+    times its static load m g b_r / (b_f + b_r); 2 m/s of sideslip at 5 m/s saturates both
+    main tyres at main_force_max; coasting at V_CREEP the rolling resistance is tanh(1) of its
+    value."""
+    p = Params()
+    ac = p.aircraft
+    delta = 0.5
+    d = dict(zip(STATE, derivatives(State(vx=5.0).as_tuple(), Command(0.0, 0.0, delta), p)))
+    nose_cap = ac.friction_coefficient * ac.mass * ac.gravity * ac.main_gear_x / (
+        ac.nose_gear_x + ac.main_gear_x)
+    assert d["vy"] * ac.mass == pytest.approx(nose_cap * np.cos(delta), rel=1e-12)
+    d = dict(zip(STATE, derivatives(State(vx=5.0, vy=-2.0).as_tuple(), Command(0.0, 0.0, 0.0),
+                                    p)))
+    nose = ac.nose_cornering_stiffness * np.arctan2(2.0, 5.0)  # 0.38 rad: below its cap
+    assert d["vy"] * ac.mass == pytest.approx(2 * ac.main_force_max + nose, rel=1e-12)
+    d = dict(zip(STATE, derivatives(State(vx=V_CREEP).as_tuple(), Command(0.0, 0.0, 0.0), p)))
+    assert -d["vx"] * ac.mass == pytest.approx(ac.rolling_resistance * np.tanh(1.0), rel=1e-12)
 
 
 def test_motor_limits_are_exact():
