@@ -45,7 +45,7 @@ from taxi_planner.route.load import RouteInput, load_route  # noqa: E402
 
 TRIES = 50
 STARTUP_EXIT = 3.0  # s
-PARALLEL = 2
+PARALLEL = 3  # tries at a time: most of a try is start-up and waiting; exits took <= 0.17 s
 BIN = Path(sys.executable).parent
 SIGTERM_BIT = 1 << (signal.SIGTERM - 1)
 
