@@ -107,17 +107,18 @@ class PathProjector:
         self._i = 0 if near is None else int(np.argmin((self.x - near[0]) ** 2
                                                       + (self.y - near[1]) ** 2))
 
-    def _nearest(self, x: float, y: float, half: int) -> int:
-        """The nearest table sample within `half` samples of the last match."""
+    def _nearest(self, x: float, y: float, half: int) -> tuple[int, bool]:
+        """The nearest table sample within `half` samples of the last match, and whether it
+        is at that window's edge inside the path (a nearer one may lie beyond)."""
         lo, hi = max(self._i - half, 0), min(self._i + half, self.s.size)
-        return lo + int(np.argmin((self.x[lo:hi] - x) ** 2 + (self.y[lo:hi] - y) ** 2))
+        i = lo + int(np.argmin((self.x[lo:hi] - x) ** 2 + (self.y[lo:hi] - y) ** 2))
+        return i, i in (lo, hi - 1) and 0 < i < self.s.size - 1
 
     def project(self, x: float, y: float) -> tuple[float, float, float]:
         """(s, cross-track error (m, + left of the path), path heading) at the match."""
-        i = self._nearest(x, y, NEAR)
-        if i in (max(self._i - NEAR, 0), min(self._i + NEAR, self.s.size) - 1) and \
-                0 < i < self.s.size - 1:  # the minimum is at the window's edge: look wider
-            i = self._nearest(x, y, SEARCH)
+        i, at_edge = self._nearest(x, y, NEAR)
+        if at_edge:
+            i, _ = self._nearest(x, y, SEARCH)
         self._i = i
         h = self.heading[i]
         dx, dy = x - self.x[i], y - self.y[i]

@@ -86,13 +86,16 @@ class Coefficients(NamedTuple):
                    apu.idle_fuel_flow, apu.fuel_per_watt)
 
 
-_LAST: list = [None, None]  # the last Params and its coefficients (the mock reuses one Params)
+_last: tuple = (None, None)  # the last Params and its coefficients (the mock reuses one)
 
 
 def _coefficients(params: Params) -> Coefficients:
-    if _LAST[0] is not params:
-        _LAST[:] = params, Coefficients.of(params)
-    return _LAST[1]
+    global _last
+    seen, coefficients = _last
+    if seen is not params:
+        coefficients = Coefficients.of(params)
+        _last = (params, coefficients)
+    return coefficients
 
 
 @compiled
@@ -107,10 +110,14 @@ def limit_torque(torque: float, omega: float, params: Params) -> float:
     return _limit(torque, omega, params.motor.torque_max, params.motor.power_max)
 
 
+@compiled
+def _wheel_speeds(vx: float, r: float, half_track: float, wheel_radius: float):
+    return (vx - half_track * r) / wheel_radius, (vx + half_track * r) / wheel_radius
+
+
 def wheel_speeds(vx: float, r: float, params: Params) -> tuple[float, float]:
     """omega_l, omega_r in rad/s, with the yaw motion (left wheel at +a)."""
-    ac = params.aircraft
-    return (vx - ac.half_track * r) / ac.wheel_radius, (vx + ac.half_track * r) / ac.wheel_radius
+    return _wheel_speeds(vx, r, params.aircraft.half_track, params.aircraft.wheel_radius)
 
 
 @compiled
@@ -135,8 +142,7 @@ def _derivatives(s: tuple, torque_l: float, torque_r: float, delta: float, brake
         return (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -c.cooling * (th_l - c.ambient),
                 -c.cooling * (th_r - c.ambient), c.idle_fuel, 0.0)
     vxs = max(vx, 1e-3)
-    om_l = (vx - c.half_track * r) / c.wheel_radius  # wheel speeds with the yaw motion
-    om_r = (vx + c.half_track * r) / c.wheel_radius
+    om_l, om_r = _wheel_speeds(vx, r, c.half_track, c.wheel_radius)
     t_l = _limit(torque_l, om_l, c.torque_max, c.power_max)  # eqs. (11)-(12)
     t_r = _limit(torque_r, om_r, c.torque_max, c.power_max)
     alpha_f = delta - math.atan2(vy + c.nose_x * r, vxs)  # eq. (4)
