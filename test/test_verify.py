@@ -10,6 +10,7 @@ the solver's answer or of the grid just beyond its tolerance, and verify must na
 from __future__ import annotations
 
 import dataclasses
+import re
 
 import numpy as np
 import pytest
@@ -18,6 +19,7 @@ from test_small_routes import HEAT, SHORT
 
 from taxi_planner import plan as plan_module
 from taxi_planner.errors import VerificationError
+from taxi_planner.model.flyability import step_rates
 from taxi_planner.params import Params
 from taxi_planner.route.load import RouteInput
 
@@ -217,3 +219,184 @@ def test_deadlines_and_stops(answers):
     stop = dataclasses.replace(plan, grid=dataclasses.replace(g, dwell=dwell),
                                t=plan.t + np.where(np.arange(g.n_points) > k, 1.0, 0.0))
     refused(stop, sol, "not zero at a hold-short stop")
+
+
+def test_tolerance_bands_of_the_checks(answers):
+    """Each check's tolerance, from both sides: a change inside it passes, one a few times
+    past it is refused (the drive fuel's 1e-3 and its absolute floor, the heat's 1e-3, the
+    stop's and eq. (18)'s 1e-6 v_max^2, the speed limit's BOUND_TOL)."""
+    plan, sol = answers["line"]
+    g = plan.grid
+    plan_module.verify(plan, dataclasses.replace(sol, drive_fuel=sol.drive_fuel * (1 + 5e-4)))
+    # a plan that hardly drives: 5e-7 against 1e-6 kg is 50 % apart, within the 1e-6 kg floor
+    coast = dataclasses.replace(plan, summary={**plan.summary, "fuel_drive_kg": 5e-7})
+    plan_module.verify(coast, dataclasses.replace(sol, drive_fuel=1e-6))
+    refused(coast, dataclasses.replace(sol, drive_fuel=2e-6), "drive fuel")
+    # the plan's heat above the solver's epigraph value, but within 1e-3 of it
+    h_l, h_r = sol.heat
+    mine = (plan.summary["heat_left"], plan.summary["heat_right"])
+    plan_module.verify(plan, dataclasses.replace(
+        sol, heat=(mine[0] * (1 - 5e-4), mine[1] * (1 - 5e-4))))
+    # the solver's speed at a hold-short stop: 1e-6 v_max^2 (2.4e-4 m^2/s^2 here)
+    tol = 1e-6 * g.speed_limit.max() ** 2
+    assert 10 < g.speed_limit.max() < 20
+    k = g.n_points // 2
+    dwell = np.zeros(g.n_points)
+    dwell[k] = 1.0
+    stop = dataclasses.replace(plan, grid=dataclasses.replace(g, dwell=dwell),
+                               t=plan.t + np.where(np.arange(g.n_points) > k, 1.0, 0.0))
+
+    def at_stop(b):
+        out = sol.b.copy()
+        out[k] = b
+        return dataclasses.replace(sol, b=out)
+
+    plan_module.verify(stop, at_stop(0.5 * tol))
+    refused(stop, at_stop(2 * tol), "not zero at a hold-short stop")
+    # the speed limit: BOUND_TOL relative
+    j = int(np.argmax(plan.v))
+    limit = g.speed_limit.copy()
+    limit[j] = plan.v[j] / (1 + 0.5 * plan_module.BOUND_TOL)
+    plan_module.verify(dataclasses.replace(plan, grid=dataclasses.replace(g, speed_limit=limit)),
+                       sol)
+    # eq. (18), on the sideslip plan (its residual tolerance of eqs. (23)-(25) is looser than
+    # the paper model's, which a change of v^2 at a straight node stays well inside)
+    plan, sol = answers["full"]
+    g = plan.grid
+    tol = 1e-6 * g.speed_limit.max() ** 2
+    inner = np.arange(1, g.n_points - 1)
+    j = int(inner[np.argmin(np.abs(g.curvature[inner]))])
+    assert plan.v[j] > 1.0
+
+    def faster_by(db):
+        def change(v):
+            v[j] = np.sqrt(v[j] ** 2 + db)
+        return change
+
+    plan_module.verify(changed(plan, v=faster_by(0.5 * tol)), sol)
+    refused(changed(plan, v=faster_by(2 * tol)), sol, r"eq\. \(18\) residual")
+
+
+def test_missed_deadline_named(answers):
+    """Of two deadlines the message names the one missed (the later by more, if both)."""
+    plan, sol = answers["line"]
+    g = plan.grid
+    k1, k2 = g.n_points // 3, 2 * g.n_points // 3
+
+    def named(late, other_ok):
+        deadline = np.full(g.n_points, np.nan)
+        deadline[late] = plan.t[late] * (1 - 1e-3)
+        other = k2 if late == k1 else k1
+        deadline[other] = plan.t[other] * (1 + 1e-3 if other_ok else 1 - 1e-3)
+        refused(dataclasses.replace(plan, grid=dataclasses.replace(g, deadline=deadline)), sol,
+                re.escape(f"arrival {plan.t[late]:.3f} s at s = {g.s[late]:,.1f} m after its "
+                          f"deadline {deadline[late]:.3f} s"))
+
+    named(k1, other_ok=True)
+    named(k2, other_ok=True)
+    named(k2, other_ok=False)  # both late: k2 by 1e-3 of a later arrival
+
+
+def test_power_line_at_the_faster_end(answers):
+    """A held torque meets the line (28) at both ends of its interval: on a braking interval
+    the faster end is the first."""
+    plan, sol = answers["line"]
+    mo = plan.params.motor
+    line = mo.torque_max - mo.power_slope * (plan.v**2 - mo.power_knee)
+    gap = np.where(line[:-1] < 0.95 * mo.torque_max, line[1:] - line[:-1], -np.inf)
+    j = int(np.argmax(gap))  # a braking interval whose start is well below its end
+    assert gap[j] > 100 * plan_module.BOUND_TOL * mo.torque_max
+
+    def over_the_start(x):
+        x[j] = -(line[j] + 20 * plan_module.BOUND_TOL * mo.torque_max)
+
+    refused(changed(plan, torque_left=over_the_start), sol, r"power line \(28\) violated")
+
+
+def test_rates_across_a_stop_use_the_driving_times(answers):
+    """The steering rate and the jerk are the steps over the intervals' driving times, as the
+    planner bounds them; a dwell at the node between them does not spread the step."""
+    plan, sol = answers["full"]
+    g, ac = plan.grid, plan.params.aircraft
+    k = g.n_points // 2
+    dwell = np.zeros(g.n_points)
+    dwell[k] = 1000.0
+    b = sol.b.copy()
+    b[k] = 0.0
+    sol = dataclasses.replace(sol, b=b)
+    stop = dataclasses.replace(plan, grid=dataclasses.replace(g, dwell=dwell),
+                               t=plan.t + np.where(np.arange(g.n_points) > k, 1000.0, 0.0))
+    dt = np.diff(plan.t)
+    step = 3 * ac.steering_rate_max * 0.5 * (dt[k - 1] + dt[k])
+    assert step < 0.5 * ac.steering_angle_max
+
+    def steer_step(x):
+        x[k] = x[k - 1] + np.copysign(step, -x[k - 1])
+
+    refused(changed(stop, steering_angle=steer_step), sol, "steering rate")
+
+
+def test_summary_of_the_plan_arrays(answers):
+    """The summary's maxima and the steering rate from the plan's own arrays, with the keys
+    of the plan JSON (README: summary)."""
+    for plan, _ in (answers["line"], answers["full"]):
+        s = plan.summary
+        dt = np.diff(plan.t)
+        rate = step_rates(plan.held("steering_angle"), dt)
+        np.testing.assert_allclose(plan.steering_rate, np.concatenate([[0.0], rate, [0.0]]),
+                                   rtol=1e-12, atol=0)
+        assert s["max_steering_rate_deg_s"] == pytest.approx(np.rad2deg(np.abs(rate).max()))
+        assert s["max_steering_angle_deg"] == pytest.approx(
+            np.rad2deg(np.abs(plan.steering_angle).max()))
+        assert s["max_jerk_mps3"] == pytest.approx(
+            np.abs(step_rates(plan.held("a"), dt)).max())
+        assert s["reversals"] == {"nose_gear_force": 0, "differential_torque": 0}
+        assert s["max_jerk_mps3"] > 0 and s["max_steering_angle_deg"] > 1.0
+    # the paper's model has no sideslip variable: the plan's sideslip is zero, not missing
+    line, full = answers["plans"]
+    assert line.cornering_model == "paper"
+    np.testing.assert_array_equal(line.sideslip, np.zeros(line.grid.n_points))
+    assert np.abs(full.sideslip).max() > 1e-4
+
+
+def test_post_process_reports_reversals_dwell_and_waiting(answers):
+    """_post_process on the solved answer, changed: which signal's reversals each count is,
+    the stops' dwell, and the APU fuel of waiting for a slot (epsilon < 1 only)."""
+    plan, sol = answers["full"]
+    g, params = plan.grid, plan.params
+    again = plan_module._post_process(g, params, plan.slip, sol)
+    np.testing.assert_array_equal(again.v, plan.v)
+    j = g.n_points // 2
+    zig = np.zeros(g.n_points - 1)
+    zig[j] = 1.0  # a step up and back at interval j: one reversal
+
+    def counts(**changes):
+        return plan_module._post_process(g, params, plan.slip, dataclasses.replace(
+            sol, **changes)).summary["reversals"]
+
+    bump = 0.3 * params.motor.torque_max * zig
+    assert counts(torque_l=sol.torque_l - bump, torque_r=sol.torque_r + bump) == {
+        "nose_gear_force": 0, "differential_torque": 1}
+    assert counts(torque_l=sol.torque_l + bump, torque_r=sol.torque_r + bump) == {
+        "nose_gear_force": 0, "differential_torque": 0}  # the mean torque's own reversal
+    assert counts(nose_force=sol.nose_force + 0.3 * params.aircraft.nose_force_max * zig) == {
+        "nose_gear_force": 1, "differential_torque": 0}
+    assert "dwell_total_s" not in again.summary
+    dwell = np.zeros(g.n_points)
+    dwell[[j, j + 10]] = (20.0, 7.5)
+    stops = plan_module._post_process(dataclasses.replace(g, dwell=dwell), params, plan.slip,
+                                      sol).summary
+    assert stops["dwell_total_s"] == 27.5
+    # a slot at the end, 30 s after the arrival
+    deadline = np.full(g.n_points, np.nan)
+    deadline[-1] = plan.t[-1] + 30.0
+    slot = dataclasses.replace(g, deadline=deadline)
+    assert params.planner.epsilon < 1
+    waiting = plan_module._post_process(slot, params, plan.slip, sol).summary
+    assert waiting["deadline_slack_s"] == [pytest.approx(30.0)]
+    assert waiting["idle_fuel_waiting_kg"] == pytest.approx(params.apu.idle_fuel_flow * 30.0)
+    assert waiting["idle_fuel_waiting_kg"] > 0
+    time_optimal = params.replace("planner", epsilon=1.0)
+    summary = plan_module._post_process(slot, time_optimal, plan.slip, sol).summary
+    assert summary["deadline_slack_s"] == [pytest.approx(30.0)]
+    assert "idle_fuel_waiting_kg" not in summary
