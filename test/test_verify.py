@@ -4,7 +4,9 @@ Two real answers on the short route (test_small_routes.SHORT) are caught on thei
 through plan_route: the paper's model with the power line (28) and a binding heat budget,
 and the default models (exact power (12), sideslip, the temperature, steering and jerk
 limits). Each passes verify as solved; each test below changes one quantity of the plan, of
-the solver's answer or of the grid just beyond its tolerance, and verify must name it.
+the solver's answer or of the grid just beyond its tolerance, and verify must name it (and,
+for the tolerance bands, one just inside it, which verify must pass). The last tests run
+_post_process on the solved answers, changed, for the summary it reports.
 """
 
 from __future__ import annotations
