@@ -12,7 +12,7 @@ from taxi_planner.params import Params, Planner
 from taxi_planner.plan import plan_route
 from taxi_planner.route.geometry import MIN_BREAK_GAP, MIN_CLOTHOID_INTERVALS
 from taxi_planner.route.load import RouteInput, load_route
-from taxi_planner.route.prepare import PUSHBACK_MAX, prepare_route
+from taxi_planner.route.prepare import PUSHBACK_MAX, prepare_route, split_pushbacks
 from taxi_planner.route.schedule import StartState
 from taxi_planner.route.smoothing import smooth_polyline
 
@@ -181,6 +181,48 @@ def test_stops_and_deadlines_on_the_taxi_survive_the_pushbacks_cut():
     assert grid.s[stop[0]] == pytest.approx(900.0, abs=15.0)  # the corner at (500, 400)
     assert np.flatnonzero(np.isfinite(grid.deadline)).tolist() == [grid.n_points - 1]
     assert grid.deadline[-1] == 400.0
+
+
+def test_the_pushbacks_cut_keeps_every_per_vertex_array_of_the_taxi():
+    """Pushbacks at both ends: the times, given limits, deadlines and stops of the taxi's
+    vertices are kept, each at its vertex; the first pose counts from the route's own."""
+    taxi = np.array([[0.0, 0.0], [500.0, 0.0], [500.0, 400.0]])
+    pts = stand_route(80.0, 170.0, taxi)
+    pts = np.concatenate([pts, [[500.0 + 50 * np.sin(np.deg2rad(10)),
+                                 400.0 - 50 * np.cos(np.deg2rad(10))]]])
+    n = len(pts)
+    times, limit = np.arange(n) * 10.0 + 3.0, np.array([9.0, 6.0, 5.0, 4.0, 2.0])
+    dwell, arrive = np.array([0.0, 0.0, 20.0, 0.0, 0.0]), np.array([np.nan, np.nan, 99.0,
+                                                                     300.0, np.nan])
+    route = RouteInput(pts[:, 0], pts[:, 1], "both", times=times, speed_limit=limit,
+                       arrive_by=arrive, dwell=dwell, first_pose=4)
+    cut, left_out = split_pushbacks(route, 0.5)
+    assert left_out == {"start": pytest.approx(80.0), "end": pytest.approx(50.0)}
+    assert cut.first_pose == 5
+    np.testing.assert_array_equal(cut.x, pts[1:4, 0])
+    np.testing.assert_array_equal(cut.y, pts[1:4, 1])
+    for got, full in ((cut.times, times), (cut.speed_limit, limit), (cut.dwell, dwell),
+                       (cut.arrive_by, arrive)):
+        np.testing.assert_array_equal(got, full[1:4])
+
+
+@pytest.mark.parametrize("key", ["dwell_s", "arrive_by"])
+@pytest.mark.parametrize("pose", [0, 4])
+def test_a_stop_or_deadline_on_a_pushback_that_is_cut_is_an_error(key, pose):
+    """A stop or deadline on the stand link (either end) would be dropped with it: refused,
+    naming the input pose and the key."""
+    taxi = np.array([[0.0, 0.0], [500.0, 0.0], [500.0, 400.0]])
+    pts = stand_route(80.0, 170.0, taxi)
+    pts = np.concatenate([pts, [[500.0 + 50 * np.sin(np.deg2rad(10)),
+                                 400.0 - 50 * np.cos(np.deg2rad(10))]]])
+    values = np.zeros(5) if key == "dwell_s" else np.full(5, np.nan)
+    values[2] = 20.0 if key == "dwell_s" else 300.0  # a given one on the taxi: kept
+    values[pose] = 30.0
+    field = "dwell" if key == "dwell_s" else "arrive_by"
+    route = RouteInput(pts[:, 0], pts[:, 1], "cut", first_pose=2, **{field: values})
+    with pytest.raises(InputError, match=rf"^cut: pose {pose + 2}: {key} on a pushback that "
+                                         r"is left out of the plan$"):
+        split_pushbacks(route, 0.5)
 
 
 def test_a_start_state_with_a_schedule_and_given_limits():
