@@ -11,7 +11,9 @@ from taxi_planner.route.geometry import (
     build_grid,
     clean_polyline,
     drop_close_nodes,
+    grid_nodes,
     piece_nodes,
+    with_nodes,
 )
 from taxi_planner.route.reference import ReferenceRoute
 
@@ -130,8 +132,13 @@ def test_profile_path_curvature_rate_per_piece():
     np.testing.assert_array_equal(table["s"], s)
     np.testing.assert_array_equal(table["curvature"], kappa)
     np.testing.assert_allclose(table["curvature_rate"], [1e-3, 5e-4, -5e-4, -1e-3])
-    # with its curvature breaks, build_grid puts a node at each (piece_nodes)
+    # without breaks, build_grid splits the table's runs (grid_nodes): the straight first
+    # sample interval whole, the curved 10-30 m at ds_curve
     planner = Planner(start_speed=0.5, end_speed=0.5)
+    assert path.breaks is None
+    np.testing.assert_allclose(build_grid(path, planner).s,
+                               np.concatenate([[0.0], np.arange(10.0, 30.0, 2.0), [30.0]]))
+    # with its curvature breaks, build_grid puts a node at each (piece_nodes)
     broken = ProfilePath(s, s, np.zeros(4), np.zeros(4), kappa, breaks=[0, 10, 20, 30])
     np.testing.assert_array_equal(broken.breaks, s)
     grid = build_grid(broken, planner)
@@ -156,6 +163,36 @@ def test_piece_nodes_split_each_piece_by_its_curvature():
     # a curved clothoid shorter than 3 ds_curve: three intervals
     short = piece_nodes(np.array([0.0, 2.0]), np.array([0.0, k1]), planner)
     np.testing.assert_allclose(short, [0.0, 2 / 3, 4 / 3, 2.0])
+    # an arc of exactly 1/curve_radius does not curve "more than" it: ds_straight
+    edge = piece_nodes(np.array([0.0, 100.0]), np.full(2, 1.0 / planner.curve_radius), planner)
+    np.testing.assert_allclose(edge, [0.0, 20.0, 40.0, 60.0, 80.0, 100.0])
+
+
+def test_grid_nodes_split_each_run_of_the_table():
+    """grid_nodes: a run of curved (straight) table points, from its first point to the next
+    run's first, is split evenly at ds_curve (ds_straight), one interval at least; the last
+    run ends at the table's last point."""
+    s = np.arange(401) * 0.25  # 0..100 m
+    curved = ((s >= 40.0) & (s < 50.0)) | ((s >= 60.0) & (s < 70.0))
+    expected = np.concatenate([[0.0, 20.0], np.arange(40.0, 50.0, 2.0), [50.0],
+                               np.arange(60.0, 70.0, 2.0), [70.0, 85.0, 100.0]])
+    np.testing.assert_allclose(grid_nodes(s, curved, 20.0, 2.0), expected, rtol=0, atol=1e-12)
+    # a straight of exactly five ds_straight: five intervals of ds_straight
+    np.testing.assert_allclose(grid_nodes(s, np.zeros(s.size, bool), 20.0, 2.0),
+                               [0.0, 20.0, 40.0, 60.0, 80.0, 100.0], rtol=0, atol=1e-12)
+
+
+def test_with_nodes_at_the_start_and_at_exactly_min_break_gap():
+    """with_nodes: a start at the first node leaves the nodes as they are (a clothoid's
+    close nodes too); after a later start a node exactly MIN_BREAK_GAP (0.5 m) on is kept;
+    an extra node exactly 0.5 m from the nearest one gets its own node, one at an end node
+    is that node."""
+    close = np.array([0.0, 1 / 3, 2 / 3, 1.0, 5.0])
+    np.testing.assert_array_equal(with_nodes(close, np.zeros(0), 0.0), close)
+    s = np.array([0.0, 10.0, 20.0])
+    np.testing.assert_array_equal(with_nodes(s, np.zeros(0), 9.5), [9.5, 10.0, 20.0])
+    np.testing.assert_array_equal(with_nodes(s, np.array([20.0, 10.5, 0.0]), 0.0),
+                                  [0.0, 10.0, 10.5, 20.0])
 
 
 def test_drop_close_nodes_measures_from_the_last_kept_node_and_the_end():
@@ -177,6 +214,30 @@ def test_drop_close_nodes_measures_from_the_last_kept_node_and_the_end():
 def test_bad_geometry_names_the_place(x, y, needle):
     with pytest.raises(InputError, match=needle):
         clean_polyline(x, y)
+
+
+def test_errors_name_the_route():
+    """The route's name (`where`, "route" by default) heads the input errors of the points
+    and the boundary-speed errors of the grid, for both kinds of path."""
+    bad = ([0.0, np.nan], [0.0, 0.0])
+    back = ([0.0, 100.0, 0.0], [0.0, 1.0, 2.0])
+    for make in (clean_polyline, SmoothPath):
+        with pytest.raises(InputError, match=r"^route: needs at least 2"):
+            make([0.0], [0.0])
+        with pytest.raises(InputError, match=r"^taxi A: pose 1 is not finite"):
+            make(*bad, "taxi A")
+        with pytest.raises(InputError, match=r"^taxi A: reversal at pose 1"):
+            make(*back, "taxi A")
+    fast = Planner(start_speed=20.0)  # above the straight limit, 15.43 m/s
+    line = (np.linspace(0.0, 100.0, 11), np.zeros(11))
+    s = np.array([0.0, 50.0, 100.0])
+    paths = {"route": ProfilePath(s, s, np.zeros(3), np.zeros(3), np.zeros(3)),
+             "taxi A": SmoothPath(*line, "taxi A"),
+             "taxi B": ProfilePath(s, s, np.zeros(3), np.zeros(3), np.zeros(3), "taxi B")}
+    for name, path in paths.items():
+        assert path.where == name
+        with pytest.raises(InputError, match=f"^{name}: planner.start_speed = 20.0 m/s"):
+            build_grid(path, fast)
 
 
 def test_reversal_reports_s():
