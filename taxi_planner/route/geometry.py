@@ -208,7 +208,6 @@ class ProfilePath:
         self._s, self._x, self._y = np.asarray(s), np.asarray(x), np.asarray(y)
         self.breaks = None if breaks is None else np.asarray(breaks, dtype=float)
         self._heading, self._kappa = np.asarray(heading), np.asarray(curvature)
-        self._rate = np.gradient(self._kappa, self._s)
         self.where = where
 
     @property
