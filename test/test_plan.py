@@ -1,4 +1,5 @@
 import re
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -6,13 +7,17 @@ from conftest import PAPER
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
+from taxi_planner import plan as plan_module
 from taxi_planner.apps.table2 import HEAT_LIMIT_HT
-from taxi_planner.errors import InfeasibleError
+from taxi_planner.errors import InfeasibleError, InputError
 from taxi_planner.model import vehicle as model
+from taxi_planner.model.flyability import reversal_rows
 from taxi_planner.params import Params
 from taxi_planner.plan import blended_steering, plan_on_grid, plan_route, resample
 from taxi_planner.route.geometry import SmoothPath, build_grid
 from taxi_planner.route.load import RouteInput
+from taxi_planner.route.prepare import prepare_route
+from taxi_planner.route.schedule import StartState
 
 
 def test_straight_line_bang_bang_closed_form():
@@ -250,3 +255,109 @@ def test_corner_torques_do_not_chatter(plan_C):
     jumps = np.abs(np.diff(t_avg))[arc[:-1] & arc[1:]]
     assert jumps.size > 100
     assert np.quantile(jumps, 0.95) < 0.01 * plan_C.params.motor.torque_max
+
+
+# two 150 m legs with a turn of 20 deg between them, which smoothing rounds by a fillet
+BEND = RouteInput(np.array([0.0, 150.0, 150.0 + 150.0 * np.cos(np.radians(20.0))]),
+                  np.array([0.0, 0.0, 150.0 * np.sin(np.radians(20.0))]), "bend")
+
+
+def test_plan_route_times_the_preparation_and_reports_the_fillets(monkeypatch):
+    """plan_route's summary: the route preparation's time (smoothing and the grid) and the
+    wall time, both from plan_route's own start; the smoothing's deviation and smallest
+    fillet radius from the prepared route; the start state kept on the plan. On a clock that
+    only the preparation advances (by 7 s), both times are 7 s."""
+    clock = [1000.0]
+    monkeypatch.setattr(plan_module, "time", SimpleNamespace(perf_counter=lambda: clock[0]))
+    prepared = []
+
+    def prepare(*args):
+        prepared.append(prepare_route(*args))
+        clock[0] += 7.0
+        return prepared[-1]
+
+    monkeypatch.setattr(plan_module, "prepare_route", prepare)
+    start = StartState(s=20.0, speed=2.0, acceleration=0.1)
+    plan = plan_route(BEND, PAPER.replace("planner", epsilon=1.0), start=start)
+    s = plan.summary
+    assert s["prepare_time_s"] == 7.0 and s["wall_time_s"] == 7.0
+    assert plan.start is start
+    assert s["start"] == {"s_m": 20.0, "speed_mps": 2.0, "acceleration_mps2": 0.1}
+    smoothed = prepared[0].smoothed
+    assert s["smoothing_max_deviation_m"] == smoothed.max_deviation > 0.0
+    radius = min(c[3] for c in smoothed.corners)
+    assert s["min_fillet_radius_m"] == radius >= PAPER.planner.min_turn_radius
+    assert plan.grid.curvature.max() == pytest.approx(1 / radius, rel=1e-6)
+
+
+def test_arrive_by_must_be_a_positive_time(monkeypatch):
+    """arrive_by (s after the start) is refused at 0, below it and when not finite; any
+    positive time, under a second too, goes on to the route's preparation."""
+    class Prepared(Exception):
+        pass
+
+    def prepare(route, planner, start, arrive_by):
+        raise Prepared(arrive_by)
+
+    monkeypatch.setattr(plan_module, "prepare_route", prepare)
+    for bad in (0.0, -1.0, np.inf, np.nan):
+        with pytest.raises(InputError, match=r"arrive_by = .* must be positive"):
+            plan_route(BEND, Params(), arrive_by=bad)
+    for good in (1e-3, 0.5, 1.0, 600.0):
+        with pytest.raises(Prepared) as reached:
+            plan_route(BEND, Params(), arrive_by=good)
+        assert reached.value.args == (good,)
+
+
+def test_temperature_rows_enter_within_the_thermal_margin():
+    """The sequential loop adds the temperature rows (13) once the hottest motor is within
+    THERMAL_MARGIN of the rise over ambient below motor.temperature_max, and only where the
+    temperature limit is on."""
+    p = Params()
+    mo = p.motor
+    rise = mo.temperature_max - mo.ambient_temperature
+    edge = mo.temperature_max - plan_module.THERMAL_MARGIN * rise
+    assert edge == pytest.approx(136.5)  # 150 degC, 15 degC ambient
+    near = plan_module._near_thermal_limit
+    for hot in (edge + 0.01 * rise, mo.temperature_max, mo.temperature_max + 10.0):
+        assert near(hot, p)
+        assert not near(hot, p.replace("planner", thermal_limit="none"))
+    for cool in (edge - 0.01 * rise, mo.ambient_temperature):
+        assert not near(cool, p)
+
+
+def test_reversal_rows_accumulate_and_report_a_reversal():
+    """_add_reversal_rows: the rows of this iterate's reversals of the nose-gear force and of
+    the differential torque T_r - T_l join those kept from earlier iterates, and it reports
+    whether the iterate had a reversal (then the loop goes on)."""
+    p = Params()
+    f_max, t_max = p.aircraft.nose_force_max, p.motor.torque_max
+    zigzag = np.array([0.0, 0.5, -0.5, 0.0, 0.0])  # two reversals, steps > 10 % of the bound
+    calm = np.array([0.0, 0.1, 0.2, 0.3, 0.3])
+
+    def sol(force, diff):
+        return SimpleNamespace(nose_force=force, torque_l=-0.5 * diff, torque_r=0.5 * diff)
+
+    add = plan_module._add_reversal_rows
+    rows = (set(), set())
+    assert add(rows, sol(calm * f_max, calm * t_max), p) is False and rows == (set(), set())
+    force_rows = reversal_rows(zigzag * f_max, f_max)
+    assert len(force_rows) == 2
+    assert add(rows, sol(zigzag * f_max, calm * t_max), p) is True
+    assert rows == (force_rows, set())
+    torque_rows = reversal_rows(zigzag * t_max, t_max)
+    assert add(rows, sol(calm * f_max, zigzag * t_max), p) is True
+    assert rows == (force_rows, torque_rows)  # kept, and added to
+    assert add(rows, sol(calm * f_max, calm * t_max), p) is False
+    assert rows == (force_rows, torque_rows)
+
+
+def test_limit_slack_is_the_largest_of_any_limit():
+    """The limit slack that keeps the loop going and makes a plan infeasible: the largest of
+    any flyability limit's or deadline's, 0 without any."""
+    slack = plan_module._limit_slack
+    assert slack(SimpleNamespace(limit_slack=None)) == 0.0
+    assert slack(SimpleNamespace(limit_slack={})) == 0.0
+    assert slack(SimpleNamespace(limit_slack={
+        "jerk": np.array([0.0, 2e-6]), "temperature": np.array([0.0, 0.0, 0.25]),
+        "deadline": np.zeros(1)})) == 0.25

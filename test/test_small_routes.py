@@ -269,3 +269,17 @@ def test_one_convex_solve_only_without_limits(short_route, short_plans):
         plan = plan_route(short_route, LINE.replace(section, **{key: value}).replace(
             "planner", epsilon=1.0))
         assert plan.summary["iterations"] >= 2, key
+
+
+def test_a_route_of_one_interval_plans():
+    """A straight of 20 m is one grid interval: with 0.1 m/s at both ends the speed stays
+    0.1 m/s (200 s), and every flyability limit of the default models is checked on it
+    although there is no step between intervals for a rate (empty arrays)."""
+    plan = plan_route(RouteInput(np.array([0.0, 20.0]), np.zeros(2), "one interval"), Params())
+    pl = plan.params.planner
+    assert plan.grid.n_points == 2 and pl.start_speed == pl.end_speed == 0.1
+    assert plan.t[-1] == pytest.approx(200.0, rel=1e-6)
+    np.testing.assert_allclose(plan.v, 0.1, rtol=1e-6)
+    assert plan.summary["max_jerk_mps3"] == 0.0
+    assert plan.summary["max_steering_rate_deg_s"] == 0.0
+    assert np.all(plan.steering_rate == 0.0)

@@ -18,6 +18,7 @@ from test_small_routes import HEAT, SHORT
 
 from taxi_planner import plan as plan_module
 from taxi_planner.errors import VerificationError
+from taxi_planner.model.flyability import step_rates
 from taxi_planner.params import Params
 from taxi_planner.route.load import RouteInput
 
@@ -217,3 +218,71 @@ def test_deadlines_and_stops(answers):
     stop = dataclasses.replace(plan, grid=dataclasses.replace(g, dwell=dwell),
                                t=plan.t + np.where(np.arange(g.n_points) > k, 1.0, 0.0))
     refused(stop, sol, "not zero at a hold-short stop")
+
+
+def test_exact_limits_recompute_the_plans_quantities(answers):
+    """exact_limits, on which the sequential loop settles, recomputes from the solver's answer
+    the quantities that verify checks in the plan: the motor temperatures by eq. (13), the
+    steering angle by eq. (4), the steering rate and the jerk over the interval times, the
+    first and last interval (0.1 m/s at either end) included. The plan's node rates are 0 at
+    the first and last node."""
+    plan, sol = answers["full"]
+    q = plan_module.exact_limits(plan.grid, plan.params, sol, plan.slip)
+    dt = np.diff(plan.t)  # no stop on this route: the interval times
+    assert plan.v[0] < 1.0 and plan.v[-1] < 1.0
+    np.testing.assert_allclose(
+        q["temperature"], np.maximum(plan.temperature_left, plan.temperature_right), rtol=1e-9)
+    np.testing.assert_allclose(q["steering_angle"], plan.steering_angle[:-1], rtol=1e-12)
+    delta = plan.steering_angle[:-1]
+    np.testing.assert_allclose(q["steering_rate"], step_rates(delta, dt), rtol=1e-6, atol=1e-12)
+    np.testing.assert_allclose(q["jerk"], step_rates(sol.a, dt), rtol=1e-6, atol=1e-12)
+    assert plan.steering_rate[0] == 0.0 and plan.steering_rate[-1] == 0.0
+    np.testing.assert_allclose(plan.steering_rate[1:-1], step_rates(delta, dt), rtol=1e-12)
+
+
+def test_limit_problems_tolerances_and_messages():
+    """Each flyability limit is broken only past its tolerance: LIMIT_TOL of the rise over
+    ambient for the temperature, of the bound for the steering angle, the steering rate and
+    the jerk (in either direction); the message names the limit and its unit."""
+    p = Params()
+    mo, ac, pl = p.motor, p.aircraft, p.planner
+    tol = plan_module.LIMIT_TOL
+    rise = mo.temperature_max - mo.ambient_temperature
+
+    def q(temperature=mo.ambient_temperature, angle=0.0, rate=0.0, jerk=0.0):
+        return {"temperature": np.array([mo.ambient_temperature, temperature]),
+                "steering_angle": np.array([0.0, angle]), "steering_rate": np.array([rate]),
+                "jerk": np.array([-0.5 * jerk, jerk])}
+
+    problems = plan_module.limit_problems
+    bounds = (ac.steering_angle_max, ac.steering_rate_max, pl.jerk_max)
+    assert problems(q(), p) == []
+    assert problems(q(mo.temperature_max, *bounds), p) == []  # at the limits
+    within = 1 + 0.9 * tol
+    assert problems(q(mo.temperature_max + 0.9 * tol * rise,
+                      *(-b * within for b in bounds)), p) == []
+    hot = mo.temperature_max + 1.1 * tol * rise
+    assert problems(q(hot), p) == [f"motor temperature {hot:.2f} degC > "
+                                f"{mo.temperature_max:g} degC (eq. 13)"]
+    assert problems(q(hot), p.replace("planner", thermal_limit="none")) == []
+    past = 1 + 1.1 * tol
+    for i, (name, unit) in enumerate((("steering angle", "rad"), ("steering rate", "rad/s"),
+                                      ("jerk", "m/s^3"))):
+        value = [0.0, 0.0, 0.0]
+        value[i] = -bounds[i] * past
+        (msg,) = problems(q(mo.temperature_max, *value), p)
+        assert msg == f"{name} {bounds[i] * past:.4g} {unit} > {bounds[i]:.4g} {unit}"
+
+
+def test_close_is_relative_and_symmetric():
+    """verify's comparison of its recomputed values with the solver's: relative to the larger
+    of the two (the same whichever is passed first), at any scale, and two values within
+    1e-12 of zero are close."""
+    close, rel = plan_module._close, plan_module.REL_TOL
+    for scale in (1e-6, 1.0, 1e6):
+        for a, b in ((scale, scale * (1 + 1.00005 * rel)), (scale, scale * (1 - 0.99995 * rel))):
+            assert close(a, b) and close(b, a)
+        assert not close(scale, scale * (1 + 1.1 * rel))
+        assert not close(scale * (1 + 1.1 * rel), scale)
+    assert close(0.0, 0.0) and close(0.0, 1e-20) and close(1e-20, 0.0)
+    assert not close(0.0, 1e-9)
