@@ -108,3 +108,19 @@ def test_setpoints_read_back_as_the_plans_values(plan):
     np.testing.assert_allclose(ref.torque_l, out["torque_left"], rtol=1e-12)
     np.testing.assert_allclose(ref.torque_r, out["torque_right"], rtol=1e-12)
     np.testing.assert_allclose(ref.steering, out["steering_angle"], rtol=1e-12)
+
+
+def test_steering_rate_is_resamples_but_the_last_at_rest(plan):
+    """The nose-gear joint's velocity is plan.resample's steering rate at every sample; only
+    the last, where the plan ends at rest, is set to 0 (as blended_steering has it after its
+    last knot). Sampled at the time of the plan's fastest steering in its second half, the
+    samples are the start, that time and the end, so the middle one is the second and the
+    second-last at once, and the nose gear turns there."""
+    late = plan.t > plan.t[-1] / 2
+    k = np.flatnonzero(late)[np.argmax(np.abs(plan.steering_rate[late]))]
+    period = plan.t[k]
+    out, ref = setpoint_arrays(plan, period), resample(plan, period)
+    assert out["t"].size == 3 and plan.v[-1] < 1e-3
+    assert abs(ref["steering_rate"][1]) > 0.5 * abs(plan.steering_rate[k]) > np.radians(1.0)
+    np.testing.assert_array_equal(out["velocities"][:-1, 3], ref["steering_rate"][:-1])
+    assert out["velocities"][-1, 3] == ref["steering_rate"][-1] == 0.0
