@@ -10,7 +10,12 @@ from hypothesis import strategies as st
 from taxi_planner.errors import InputError
 from taxi_planner.params import Params, Planner
 from taxi_planner.plan import plan_route
-from taxi_planner.route.geometry import MIN_BREAK_GAP, MIN_CLOTHOID_INTERVALS
+from taxi_planner.route.geometry import (
+    MIN_BREAK_GAP,
+    MIN_CLOTHOID_INTERVALS,
+    ProfilePath,
+    SmoothPath,
+)
 from taxi_planner.route.load import RouteInput, load_route
 from taxi_planner.route.prepare import PUSHBACK_MAX, prepare_route, split_pushbacks
 from taxi_planner.route.schedule import StartState
@@ -241,6 +246,78 @@ def test_a_start_state_with_a_schedule_and_given_limits():
     third = (grid.s > 720.0) & (grid.s < 1050.0)  # the straight of the third leg
     assert third.any() and np.allclose(grid.speed_limit[third], 4.0)
     assert grid.speed_limit.max() == pytest.approx(Planner().speed_limit_straight)
+
+
+def arc_samples(radius: float = 400.0, step: float = 5.0, turn_deg: float = 120.0):
+    """Points every `step` m on a circular arc: each vertex turns step / radius rad (0.7 deg
+    here), so they already sample a smooth path (prepare.already_smooth)."""
+    phi = np.arange(0.0, np.deg2rad(turn_deg), step / radius)
+    return radius * np.sin(phi), radius * (1.0 - np.cos(phi))
+
+
+def test_the_spline_branch_keeps_the_schedule_the_limits_and_the_start():
+    """Points that already sample a smooth path are splined (no fillets): the grid has the
+    given limit, the stop ahead and the deadline, from the start state's s on."""
+    x, y = arc_samples()
+    n = x.size
+    limit, dwell, arrive = np.full(n, np.nan), np.zeros(n), np.full(n, np.nan)
+    limit[40:60] = 3.0  # 200-300 m along the arc
+    dwell[100] = 25.0  # at 500 m
+    arrive[-1] = 600.0
+    route = RouteInput(x, y, "arc", speed_limit=limit, dwell=dwell, arrive_by=arrive)
+    prepared = prepare_route(route, Planner(), start=StartState(s=120.0))
+    assert isinstance(prepared.path, SmoothPath) and prepared.smoothed is None
+    assert prepared.pushback_left_out_m == {"start": 0.0, "end": 0.0}
+    grid = prepared.grid
+    assert grid.s[0] == 120.0 and grid.s[-1] == pytest.approx(prepared.path.length)
+    inside = (grid.s > 205.0) & (grid.s < 295.0)
+    assert inside.any() and np.allclose(grid.speed_limit[inside], 3.0)
+    assert grid.speed_limit[grid.s < 190.0].min() > 3.0
+    stop = np.flatnonzero(grid.dwell)
+    assert stop.size == 1 and grid.dwell[stop[0]] == 25.0
+    assert grid.s[stop[0]] == pytest.approx(500.0, abs=1.0)  # the vertex, to a grid step
+    assert np.flatnonzero(np.isfinite(grid.deadline)).tolist() == [grid.n_points - 1]
+    assert grid.deadline[-1] == 600.0
+    end_only = prepare_route(RouteInput(x, y, "arc"), Planner(), arrive_by=400.0).grid
+    assert np.flatnonzero(np.isfinite(end_only.deadline)).tolist() == [end_only.n_points - 1]
+    assert end_only.deadline[-1] == 400.0
+
+
+def test_which_points_are_splined():
+    """`spline` splines a polyline with corners too; points marked smooth (a recorded track)
+    are splined even where they are too sparse for `auto` to see them as smooth; `auto`
+    fillets the corners of a polyline."""
+    corner = RouteInput(np.array([0.0, 300.0, 300.0]), np.array([0.0, 0.0, 300.0]), "corner")
+    assert isinstance(prepare_route(corner, Planner(smoothing="spline")).path, SmoothPath)
+    assert isinstance(prepare_route(corner, Planner()).path, ProfilePath)
+    x, y = arc_samples(step=40.0)  # 40 m apart: more than prepare.SMOOTH_SEGMENT
+    sparse = RouteInput(x, y, "sparse", smooth=True)
+    assert isinstance(prepare_route(sparse, Planner()).path, SmoothPath)
+    assert isinstance(prepare_route(RouteInput(x, y, "sparse"), Planner()).path, ProfilePath)
+
+
+def test_jitter_at_the_start_is_not_a_pushback():
+    """A 10 cm step back, 2.5 cm to the side, 10 m after the start: below the pushback
+    search's simplification tolerance (smoothing.SIMPLIFY_SHARE of planner.max_deviation),
+    so no pushback is cut and the whole route is planned."""
+    route = RouteInput(np.array([0.0, 10.0, 9.9, 300.0, 300.0]),
+                       np.array([0.0, 0.0, 0.025, 0.0, 300.0]), "jitter")
+    prepared = prepare_route(route, Planner())
+    assert prepared.pushback_left_out_m == {"start": 0.0, "end": 0.0}
+    assert prepared.grid.s[-1] == pytest.approx(600.0, abs=12.0)
+
+
+def test_schedule_and_spline_errors_name_the_route():
+    """The schedule's and the spline's input errors name the route."""
+    x, y = arc_samples()
+    bad = np.zeros(x.size)
+    bad[3] = -1.0
+    with pytest.raises(InputError, match=r"^named: pose 3: dwell_s = -1\.0 s"):
+        prepare_route(RouteInput(x, y, "named", dwell=bad), Planner())
+    back = np.r_[x[:60], x[58::-1]], np.r_[y[:60], y[58::-1]]  # out 295 m and back
+    hairpin = RouteInput(back[0], back[1], "hairpin", smooth=True)
+    with pytest.raises(InputError, match=r"^hairpin: "):
+        prepare_route(hairpin, Planner())
 
 
 def test_a_stop_just_after_the_start_is_refused_not_dropped():
