@@ -1,3 +1,4 @@
+import dataclasses
 import re
 from types import SimpleNamespace
 
@@ -361,3 +362,19 @@ def test_limit_slack_is_the_largest_of_any_limit():
     assert slack(SimpleNamespace(limit_slack={
         "jerk": np.array([0.0, 2e-6]), "temperature": np.array([0.0, 0.0, 0.25]),
         "deadline": np.zeros(1)})) == 0.25
+
+
+@pytest.mark.parametrize("status", ["infeasible", "infeasible_inaccurate"])
+def test_an_infeasible_answer_is_diagnosed_by_its_deadline_if_it_has_one(monkeypatch, status):
+    """_accept's dispatch: an infeasible answer (either status) on a grid with a deadline gets
+    the deadline's diagnosis (the earliest arrival), one without a deadline the limits' one."""
+    monkeypatch.setattr(plan_module, "_deadline_diagnosis", lambda *_: "the deadline's")
+    monkeypatch.setattr(plan_module, "diagnose_infeasible", lambda *_: "the limits'")
+    grid = build_grid(SmoothPath([0.0, 100.0, 200.0], [0.0, 0.0, 0.0]), Params().planner)
+    deadline = np.full(grid.n_points, np.nan)
+    deadline[-1] = 60.0
+    sol = SimpleNamespace(status=status, slack=None, limit_slack={"deadline": np.zeros(1)})
+    for g, why in ((dataclasses.replace(grid, deadline=deadline), "the deadline's"),
+                   (grid, "the limits'")):
+        with pytest.raises(InfeasibleError, match=f"^{why}$"):
+            plan_module._accept(g, Params(), None, sol, None, None)

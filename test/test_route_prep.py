@@ -320,6 +320,32 @@ def test_schedule_and_spline_errors_name_the_route():
         prepare_route(hairpin, Planner())
 
 
+def test_a_pushback_before_points_that_are_splined_is_left_out_and_reported():
+    """A stand link of 80 m, sampled as densely as the arc after it: left out and reported,
+    and the rest splined."""
+    x, y = arc_samples()
+    link = np.linspace(80.0, 0.0, 17)[:-1]  # every 5 m, out of the stand along +x
+    route = RouteInput(np.r_[link, x], np.r_[0.0 * link, y], "dense stand")
+    prepared = prepare_route(route, Planner())
+    assert isinstance(prepared.path, SmoothPath)
+    assert prepared.pushback_left_out_m == {"start": pytest.approx(80.0), "end": 0.0}
+    assert prepared.path.length == pytest.approx(835.0, abs=0.1)
+
+
+def test_errors_of_filleted_routes_name_the_route_and_the_input_pose():
+    """After a pushback is cut, a corner that does not fit is named by its input pose; and a
+    start speed above the first leg's given limit names the route."""
+    taxi = np.array([[0.0, 0.0], [50.0, 0.0], [250.0, 0.0], [250.0, 200.0]])
+    pts = stand_route(80.0, 170.0, taxi)
+    tight = Planner(min_turn_radius=30.0, max_deviation=5.0)
+    with pytest.raises(InputError, match=r"^stand: corner at pose 3 turns 90 deg at s = "
+                                         r"250\.0 m"):
+        prepare_route(RouteInput(pts[:, 0], pts[:, 1], "stand"), tight)
+    route = RouteInput(taxi[:, 0], taxi[:, 1], "slow", speed_limit=np.array([2.0, 2, 2, 2]))
+    with pytest.raises(InputError, match=r"^slow: planner\.start_speed = 3\.0 m/s exceeds"):
+        prepare_route(route, Planner(start_speed=3.0))
+
+
 def test_a_stop_just_after_the_start_is_refused_not_dropped():
     """A stop 0.5 m after the route's first vertex falls on the plan's first node: an error
     that names it, not a stop silently treated as behind the aircraft."""
