@@ -378,3 +378,26 @@ def test_an_infeasible_answer_is_diagnosed_by_its_deadline_if_it_has_one(monkeyp
                    (grid, "the limits'")):
         with pytest.raises(InfeasibleError, match=f"^{why}$"):
             plan_module._accept(g, Params(), None, sol, None, None)
+
+
+def test_plan_on_grid_reports_the_solvers_own_times_and_no_warm_start(monkeypatch):
+    """A cold plan's solve and build times are its solve's own (nothing added), and it has no
+    warm start and no fallback reason; a plan of the paper's one-solve model given a seed
+    (power line) says there is nothing to warm-start."""
+    solved, real = [], plan_module.solve_sequential
+
+    def spy(*args):
+        solved.append(real(*args))
+        return solved[-1]
+
+    monkeypatch.setattr(plan_module, "solve_sequential", spy)
+    plan = plan_route(BEND, PAPER)
+    sol = solved[0][0]
+    assert len(solved) == 1
+    assert plan.summary["solve_time_s"] == sol.solve_time
+    assert plan.summary["build_time_s"] == sol.setup_time
+    assert plan.summary["warm_start"] is False and "warm_start_fallback" not in plan.summary
+    line = PAPER.replace("planner", power_model="line")  # no sequential loop
+    seeded = plan_on_grid(plan.grid, line, warm=plan)
+    assert seeded.summary["warm_start"] is False
+    assert seeded.summary["warm_start_fallback"] == "one convex solve: nothing to warm-start"
