@@ -12,6 +12,7 @@ from conftest import PAPER
 from ipopt_oracle import ipopt_plan
 from toppra_oracle import toppra_time
 
+from taxi_planner import plan as plan_module
 from taxi_planner.params import Params
 from taxi_planner.plan import plan_route
 from taxi_planner.route.load import RouteInput
@@ -257,7 +258,7 @@ def test_power_limited_torque_is_eq_12():
 def test_one_convex_solve_only_without_limits(short_route, short_plans):
     """The paper's model with the power line (28) and no flyability limit is one convex
     solve; each flyability limit alone makes it the sequential loop (at least two solves:
-    its stopping test compares two objectives)."""
+    its stopping test compares two objectives), as does each linearised model alone."""
     assert [short_plans[k].summary["iterations"] for k in ("T", "C", "HC")] == [1, 1, 1]
     default = Params()
     for section, key, value in (("planner", "thermal_limit", "temperature"),
@@ -269,6 +270,10 @@ def test_one_convex_solve_only_without_limits(short_route, short_plans):
         plan = plan_route(short_route, LINE.replace(section, **{key: value}).replace(
             "planner", epsilon=1.0))
         assert plan.summary["iterations"] >= 2, key
+    # the models that are linearised: the sideslip and the exact power (12), each alone
+    assert not plan_module._sequential(LINE)
+    for key, value in (("cornering_model", "sideslip"), ("power_model", "exact")):
+        assert plan_module._sequential(LINE.replace("planner", **{key: value})), key
 
 
 def test_a_route_of_one_interval_plans():

@@ -120,16 +120,34 @@ def test_a_plan_of_another_route_falls_back_to_a_cold_start(base, replans, other
 
 def test_a_seed_that_fails_falls_back_to_a_cold_start(base, replans, monkeypatch):
     """A warm attempt whose solve fails (a non-finite seed: the conic build refuses it) is
-    followed by a cold start; its solve time counts in the plan's."""
+    followed by a cold start; its solve and build times count in the plan's (the sums of
+    every solve's), and the status is the last solve's."""
     def broken(previous, grid):
         seed = seed_from_plan(previous, grid)
         return dataclasses.replace(seed, beta=np.full(grid.n_points, np.nan))
 
+    solves, real = [], plan_module.solve
+
+    def timed(*args, **kwargs):  # the first solve (the warm attempt's) marked by its times
+        new = real(*args, **kwargs)
+        if not solves:
+            new = dataclasses.replace(new, solve_time=new.solve_time + 100.0,
+                                      setup_time=new.setup_time + 1000.0)
+        solves.append(new)
+        return new
+
     monkeypatch.setattr(plan_module, "seed_from_plan", broken)
+    monkeypatch.setattr(plan_module, "solve", timed)
     start, cold, _ = replans[0.5]
     plan = plan_route(ROUTE, Params(), start=start, warm=base)
     assert plan.summary["warm_start"] is False
     assert plan.summary["warm_start_fallback"].startswith("solver status invalid_data")
+    assert solves[0].status == "invalid_data" and len(solves) == 1 + plan.summary["iterations"]
+    assert plan.summary["solve_time_s"] == pytest.approx(sum(x.solve_time for x in solves),
+                                                         rel=1e-12)
+    assert plan.summary["build_time_s"] == pytest.approx(sum(x.setup_time for x in solves),
+                                                         rel=1e-12)
+    assert plan.summary["solver_status"] == solves[-1].status
     assert plan.summary["iterations"] == cold.summary["iterations"]
     assert plan.summary["fuel_kg"] == pytest.approx(cold.summary["fuel_kg"], rel=1e-9)
 
