@@ -134,6 +134,9 @@ def test_tight_turn_is_infeasible_with_diagnosis():
     # the curvature jumps at the arc ends; the spline rounds them to R of about 46-50 m
     assert re.search(r"turn at s = \d+ m \(R = (4[5-9]|50) m\)", msg), msg
     assert "nose-gear force" in msg or "torque" in msg
+    # the paper's model is not elastic: the diagnosis is of its limits at the turn's speed
+    # limit, not of an elastic solve's slack (which would blame the sideslip model)
+    assert re.search(r"at the [\d.]+ m/s limit$", msg) and "sideslip" not in msg, msg
 
 
 def test_heat_limit_too_small_is_diagnosed(reference_route):
@@ -401,3 +404,24 @@ def test_plan_on_grid_reports_the_solvers_own_times_and_no_warm_start(monkeypatc
     seeded = plan_on_grid(plan.grid, line, warm=plan)
     assert seeded.summary["warm_start"] is False
     assert seeded.summary["warm_start_fallback"] == "one convex solve: nothing to warm-start"
+
+
+def test_a_failed_sideslip_step_is_retried_with_a_halved_trust_region(monkeypatch):
+    """A sideslip solve that fails numerically (solver_error) is retried from the same point
+    with half the trust region; each solved step lets it regrow (doubled, at most
+    BETA_TRUST). Here the first two solves fail: trust regions 1, 1/2, 1/4, then 1/2, 1
+    (of BETA_TRUST); the failures count as solves."""
+    trusts, real = [], plan_module.solve
+
+    def failing(*args, **kwargs):
+        trusts.append(kwargs["beta_trust"])
+        new = real(*args, **kwargs)
+        return dataclasses.replace(new, status="solver_error") if len(trusts) <= 2 else new
+
+    monkeypatch.setattr(plan_module, "solve", failing)
+    plan = plan_route(BEND, Params())
+    full = plan_module.BETA_TRUST
+    assert trusts[:5] == [full, full / 2, full / 4, full / 2, full]
+    assert set(trusts[4:]) == {full}
+    assert plan.summary["iterations"] == len(trusts)
+    assert plan.summary["solver_status"] in plan_module.SOLVED

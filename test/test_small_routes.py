@@ -276,6 +276,20 @@ def test_one_convex_solve_only_without_limits(short_route, short_plans):
         assert plan_module._sequential(LINE.replace("planner", **{key: value})), key
 
 
+def test_the_power_line_with_an_inactive_limit_is_the_one_solve_plan():
+    """The power line (28) with the temperature limit on, on a 1.5 km straight where the
+    motors stay cool: the sequential loop's plan is the paper's one-solve plan (the line is
+    never replaced by the exact power's tangents)."""
+    route = RouteInput(np.array([0.0, 1500.0]), np.zeros(2), "straight")
+    for epsilon in (0.0, 1.0):
+        one = plan_route(route, LINE.replace("planner", epsilon=epsilon))
+        loop = plan_route(route, LINE.replace("planner", epsilon=epsilon,
+                                              thermal_limit="temperature"))
+        assert one.summary["iterations"] == 1 and loop.summary["iterations"] >= 2
+        for key in ("travel_time_s", "fuel_kg"):
+            assert loop.summary[key] == pytest.approx(one.summary[key], rel=1e-6), key
+
+
 def test_a_route_of_one_interval_plans():
     """A straight of 20 m is one grid interval: with 0.1 m/s at both ends the speed stays
     0.1 m/s (200 s), and every flyability limit of the default models is checked on it
