@@ -425,3 +425,21 @@ def test_a_failed_sideslip_step_is_retried_with_a_halved_trust_region(monkeypatc
     assert set(trusts[4:]) == {full}
     assert plan.summary["iterations"] == len(trusts)
     assert plan.summary["solver_status"] in plan_module.SOLVED
+
+
+def test_the_loop_reports_its_last_sideslip_change(monkeypatch):
+    """summary["sideslip_change_rad"]: the largest change of beta from the last solve's
+    linearisation point to its answer (0.0 for the models without sideslip)."""
+    steps, real = [], plan_module.solve
+
+    def spy(*args, **kwargs):
+        new = real(*args, **kwargs)
+        steps.append((kwargs["beta_hat"], new.beta))
+        return new
+
+    monkeypatch.setattr(plan_module, "solve", spy)
+    plan = plan_route(BEND, Params())
+    point, beta = steps[-1]
+    assert plan.summary["sideslip_change_rad"] == float(np.max(np.abs(beta - point))) > 0.0
+    line = plan_route(BEND, PAPER.replace("planner", power_model="line"))
+    assert line.summary["sideslip_change_rad"] == 0.0
