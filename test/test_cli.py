@@ -29,6 +29,7 @@ def test_plan_reference_json_contract(tmp_path, capsys):
             "prepare_time_s", "build_time_s", "solver_status", "n_points"} <= set(doc["summary"])
     s = doc["summary"]  # the timings add up: their sum is the wall time, less verification
     assert 0 < s["prepare_time_s"] + s["build_time_s"] + s["solve_time_s"] <= s["wall_time_s"]
+    assert s["objective_change"] <= 1e-4  # the sequential loop settled (SEQ_TOL)
     assert set(doc["parameters"]) == {"aircraft", "motor", "apu", "planner"}
     assert set(doc["grid"]) == {"s", "x", "y", "heading", "curvature", "curvature_rate",
                                 "speed_limit"}
