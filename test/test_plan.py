@@ -443,3 +443,15 @@ def test_the_loop_reports_its_last_sideslip_change(monkeypatch):
     assert plan.summary["sideslip_change_rad"] == float(np.max(np.abs(beta - point))) > 0.0
     line = plan_route(BEND, PAPER.replace("planner", power_model="line"))
     assert line.summary["sideslip_change_rad"] == 0.0
+
+
+def test_a_warm_loop_that_does_not_settle_falls_back_to_a_cold_start(monkeypatch):
+    """With a budget of one solve, a warm start (from a plan with the full torque, for the
+    motors derated to 0.8) cannot settle: the plan is the cold loop's, and says why."""
+    plan = plan_route(BEND, PAPER)
+    monkeypatch.setattr(plan_module, "SEQ_MAX_ITER", 1)
+    derated = PAPER.replace("motor", torque_max=0.8 * PAPER.motor.torque_max)
+    again = plan_on_grid(plan.grid, derated, warm=plan)
+    assert again.summary["warm_start"] is False
+    assert again.summary["warm_start_fallback"] == ("the warm-started loop did not settle in "
+                                                    "1 solves")
