@@ -70,9 +70,11 @@ def test_temperature_recursion_matches_an_ode_solver():
 
 @pytest.fixture(scope="module")
 def hot(reference_route):
-    """The reference route with a limit below the unconstrained plan's peak (63 degC)."""
-    free = plan_route(reference_route, LIMITED.replace("planner", thermal_limit="none"))
-    limited = plan_route(reference_route, LIMITED.replace("motor", temperature_max=50.0))
+    """The reference route with a limit below the unconstrained plan's peak (63 degC); and
+    the same limit with the temperature limit off (thermal_limit none), which ignores it."""
+    hot50 = LIMITED.replace("motor", temperature_max=50.0)
+    free = plan_route(reference_route, hot50.replace("planner", thermal_limit="none"))
+    limited = plan_route(reference_route, hot50)
     return free, limited
 
 
@@ -119,10 +121,12 @@ def _corner() -> RouteInput:
 
 @pytest.fixture(scope="module")
 def corner_plans():
-    """A 90 deg junction without the limits, and with a steering rate bound of 5 deg/s."""
+    """A 90 deg junction without the limits, and with a steering rate bound of 5 deg/s alone
+    (no steering angle bound)."""
     off = Params().replace("planner", thermal_limit="none", jerk_max=None).replace(
         "aircraft", steering_angle_max=None, steering_rate_max=None)
-    limited = Params().replace("aircraft", steering_rate_max=np.radians(5.0))
+    limited = Params().replace("aircraft", steering_angle_max=None,
+                               steering_rate_max=np.radians(5.0))
     return plan_route(_corner(), off), plan_route(_corner(), limited)
 
 
@@ -158,9 +162,13 @@ def test_jerk_limit_holds_and_binds():
     assert lim.summary["travel_time_s"] > free.summary["travel_time_s"]
 
 
-def test_steering_angle_bound_is_diagnosed():
-    """The 17 m fillet needs about 40 deg of nose-wheel angle: 30 deg is too little."""
+@pytest.mark.parametrize("rate_max", ["default", None])
+def test_steering_angle_bound_is_diagnosed(rate_max):
+    """The 17 m fillet needs about 40 deg of nose-wheel angle: 30 deg is too little (with the
+    default steering rate bound, and with the angle bound alone)."""
     p = Params().replace("aircraft", steering_angle_max=np.radians(30.0))
+    if rate_max is None:
+        p = p.replace("aircraft", steering_rate_max=None)
     with pytest.raises(InfeasibleError, match=r"turn at s = .* needs nose-wheel steering \d+ "
                                               r"deg > aircraft.steering_angle_max = 30 deg"):
         plan_route(_corner(), p)
