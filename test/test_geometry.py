@@ -13,6 +13,7 @@ from taxi_planner.route.geometry import (
     drop_close_nodes,
     grid_nodes,
     piece_nodes,
+    segment_distance,
     with_nodes,
 )
 from taxi_planner.route.reference import ReferenceRoute
@@ -281,3 +282,20 @@ def test_reversal_threshold_is_150_degrees(deg, reversal):
             clean_polyline(x, y)
     else:
         assert len(clean_polyline(x, y)[0]) == 3
+
+
+def test_segment_distance_against_a_dense_sampling():
+    """Distance from points to segments of 0.3 m to 30 m (and one of zero length), points
+    beside, before and beyond each: the exact distance, against the nearest of 4,001 samples
+    of the segment (within their spacing)."""
+    rng = np.random.default_rng(3)
+    for length in (0.0, 0.3, 3.0, 30.0):
+        ax, ay = rng.uniform(-5, 5, 2)
+        phi = rng.uniform(0, 2 * np.pi)
+        bx, by = ax + length * np.cos(phi), ay + length * np.sin(phi)
+        px, py = rng.uniform(-40, 40, (2, 200))
+        u = np.linspace(0.0, 1.0, 4001)
+        brute = np.hypot(ax + u[:, None] * (bx - ax) - px, ay + u[:, None] * (by - ay) - py)
+        got = segment_distance(px, py, ax, ay, bx, by)
+        assert np.all(got <= brute.min(axis=0) + 1e-12)
+        np.testing.assert_allclose(got, brute.min(axis=0), atol=length / 4000 + 1e-12)
