@@ -9,6 +9,7 @@ from taxi_planner.route.geometry import (
     ProfilePath,
     SmoothPath,
     build_grid,
+    check_boundary_speeds,
     clean_polyline,
     drop_close_nodes,
     grid_nodes,
@@ -299,3 +300,33 @@ def test_segment_distance_against_a_dense_sampling():
         got = segment_distance(px, py, ax, ay, bx, by)
         assert np.all(got <= brute.min(axis=0) + 1e-12)
         np.testing.assert_allclose(got, brute.min(axis=0), atol=length / 4000 + 1e-12)
+
+
+def test_boundary_speeds_are_checked_at_the_first_and_last_node():
+    """The start speed against the first node's limit, the end speed against the last's
+    (a limit lower only there), each named: the start state's speed where one is given,
+    planner.end_speed at the end either way."""
+    s = np.linspace(0.0, 100.0, 11)
+    limit = np.full(11, 10.0)
+    limit[-1] = 2.0
+    check_boundary_speeds(s, limit, Planner(start_speed=5.0, end_speed=2.0), "ok")
+    for start_name in (None, "the start state's speed"):
+        with pytest.raises(InputError, match=r"^end: planner\.end_speed = 3\.0 m/s exceeds "
+                                             r"the speed limit 2\.00 m/s at s = 100\.0 m$"):
+            check_boundary_speeds(s, limit, Planner(end_speed=3.0), "end", start_name)
+    limit[0] = 1.0
+    with pytest.raises(InputError, match=r"^start: the start state's speed = 5\.0 m/s exceeds "
+                                         r"the speed limit 1\.00 m/s at s = 0\.0 m$"):
+        check_boundary_speeds(s, limit, Planner(start_speed=5.0), "start",
+                              "the start state's speed")
+
+
+def test_a_reversal_is_named_with_its_turn():
+    """The reversal's message quotes its own vertex's turn (170 deg), not the straight
+    vertex's before it."""
+    t = np.deg2rad(170.0)
+    x = np.array([0.0, 100.0, 200.0, 200.0 + 100 * np.cos(t)])
+    y = np.array([0.0, 0.0, 0.0, 100 * np.sin(t)])
+    with pytest.raises(InputError, match=r"^back: reversal at pose 2 \(s = 200\.0 m\): the "
+                                         r"route turns back by 170 deg$"):
+        clean_polyline(x, y, "back")
