@@ -455,3 +455,24 @@ def test_a_warm_loop_that_does_not_settle_falls_back_to_a_cold_start(monkeypatch
     assert again.summary["warm_start"] is False
     assert again.summary["warm_start_fallback"] == ("the warm-started loop did not settle in "
                                                     "1 solves")
+
+
+def test_an_iterate_that_needs_limit_slack_does_not_settle_the_loop(monkeypatch):
+    """The loop's zero-slack test: the iterate that would settle it, given a limit slack of
+    0.5 (as if a linearised row had needed it), is not accepted; the loop goes on, and the
+    next solve (without it) settles."""
+    cold = plan_route(BEND, Params())
+    n, calls, real = cold.summary["iterations"], [], plan_module.solve
+
+    def slack_once(*args, **kwargs):
+        new = real(*args, **kwargs)
+        calls.append(new)
+        if len(calls) == n:
+            new = dataclasses.replace(new, limit_slack={**new.limit_slack,
+                                                        "steering_angle": np.array([0.5])})
+        return new
+
+    monkeypatch.setattr(plan_module, "solve", slack_once)
+    plan = plan_route(BEND, Params())
+    assert plan.summary["iterations"] == n + 1
+    assert plan.summary["fuel_kg"] == pytest.approx(cold.summary["fuel_kg"], rel=1e-4)
