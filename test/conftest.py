@@ -12,6 +12,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
+from taxi_planner import plan as plan_module  # noqa: E402
 from taxi_planner.apps.table2 import HEAT_LIMIT_HT, ROLLING_COEFFICIENT, paper_setup  # noqa: E402
 from taxi_planner.params import Params  # noqa: E402
 from taxi_planner.plan import plan_route  # noqa: E402
@@ -48,6 +49,23 @@ def shared_file(*parts: str) -> Path:
     if not path.exists():
         pytest.skip(f"shared data not available: {path} is absent")
     return path
+
+
+def watch_solves(monkeypatch, alter=None) -> list:
+    """Wraps the planner's convex solve (plan.solve) for one test: returns the list that
+    collects (kwargs, answer) of each solve, in order; alter(k, answer), if given, replaces
+    the k-th answer (k from 1) before the planner sees it, and that is what is collected."""
+    seen, real = [], plan_module.solve
+
+    def watched(*args, **kwargs):
+        answer = real(*args, **kwargs)
+        if alter is not None:
+            answer = alter(len(seen) + 1, answer)
+        seen.append((kwargs, answer))
+        return answer
+
+    monkeypatch.setattr(plan_module, "solve", watched)
+    return seen
 
 
 @pytest.fixture(scope="session")

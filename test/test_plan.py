@@ -4,7 +4,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from conftest import PAPER
+from conftest import PAPER, watch_solves
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
@@ -411,15 +411,10 @@ def test_a_failed_sideslip_step_is_retried_with_a_halved_trust_region(monkeypatc
     with half the trust region; each solved step lets it regrow (doubled, at most
     BETA_TRUST). Here the first two solves fail: trust regions 1, 1/2, 1/4, then 1/2, 1
     (of BETA_TRUST); the failures count as solves."""
-    trusts, real = [], plan_module.solve
-
-    def failing(*args, **kwargs):
-        trusts.append(kwargs["beta_trust"])
-        new = real(*args, **kwargs)
-        return dataclasses.replace(new, status="solver_error") if len(trusts) <= 2 else new
-
-    monkeypatch.setattr(plan_module, "solve", failing)
+    solves = watch_solves(monkeypatch, lambda k, new: dataclasses.replace(
+        new, status="solver_error") if k <= 2 else new)
     plan = plan_route(BEND, Params())
+    trusts = [kwargs["beta_trust"] for kwargs, _ in solves]
     full = plan_module.BETA_TRUST
     assert trusts[:5] == [full, full / 2, full / 4, full / 2, full]
     assert set(trusts[4:]) == {full}
@@ -430,16 +425,10 @@ def test_a_failed_sideslip_step_is_retried_with_a_halved_trust_region(monkeypatc
 def test_the_loop_reports_its_last_sideslip_change(monkeypatch):
     """summary["sideslip_change_rad"]: the largest change of beta from the last solve's
     linearisation point to its answer (0.0 for the models without sideslip)."""
-    steps, real = [], plan_module.solve
-
-    def spy(*args, **kwargs):
-        new = real(*args, **kwargs)
-        steps.append((kwargs["beta_hat"], new.beta))
-        return new
-
-    monkeypatch.setattr(plan_module, "solve", spy)
+    solves = watch_solves(monkeypatch)
     plan = plan_route(BEND, Params())
-    point, beta = steps[-1]
+    kwargs, last = solves[-1]
+    point, beta = kwargs["beta_hat"], last.beta
     assert plan.summary["sideslip_change_rad"] == float(np.max(np.abs(beta - point))) > 0.0
     line = plan_route(BEND, PAPER.replace("planner", power_model="line"))
     assert line.summary["sideslip_change_rad"] == 0.0
@@ -462,17 +451,9 @@ def test_an_iterate_that_needs_limit_slack_does_not_settle_the_loop(monkeypatch)
     0.5 (as if a linearised row had needed it), is not accepted; the loop goes on, and the
     next solve (without it) settles."""
     cold = plan_route(BEND, Params())
-    n, calls, real = cold.summary["iterations"], [], plan_module.solve
-
-    def slack_once(*args, **kwargs):
-        new = real(*args, **kwargs)
-        calls.append(new)
-        if len(calls) == n:
-            new = dataclasses.replace(new, limit_slack={**new.limit_slack,
-                                                        "steering_angle": np.array([0.5])})
-        return new
-
-    monkeypatch.setattr(plan_module, "solve", slack_once)
+    n = cold.summary["iterations"]
+    watch_solves(monkeypatch, lambda k, new: dataclasses.replace(new, limit_slack={
+        **new.limit_slack, "steering_angle": np.array([0.5])}) if k == n else new)
     plan = plan_route(BEND, Params())
     assert plan.summary["iterations"] == n + 1
     assert plan.summary["fuel_kg"] == pytest.approx(cold.summary["fuel_kg"], rel=1e-4)

@@ -141,11 +141,16 @@ def stand_route(out_m: float, back_deg: float, taxi: np.ndarray):
     return np.concatenate([stand, taxi])
 
 
+def stands_at_both_ends() -> np.ndarray:
+    """Out of a stand (80 m, then a 170 deg reversal), 500 m and 400 m of taxi, and 50 m
+    into a stand at the end (a reversal of 170 deg)."""
+    pts = stand_route(80.0, 170.0, np.array([[0.0, 0.0], [500.0, 0.0], [500.0, 400.0]]))
+    return np.concatenate([pts, [[500.0 + 50 * np.sin(np.deg2rad(10)),
+                                  400.0 - 50 * np.cos(np.deg2rad(10))]]])
+
+
 def test_pushback_at_the_start_and_end_is_left_out_and_reported():
-    taxi = np.array([[0.0, 0.0], [500.0, 0.0], [500.0, 400.0]])
-    pts = stand_route(80.0, 170.0, taxi)
-    pts = np.concatenate([pts, [[500.0 + 50 * np.sin(np.deg2rad(10)),
-                                 400.0 - 50 * np.cos(np.deg2rad(10))]]])  # into a stand
+    pts = stands_at_both_ends()
     route = RouteInput(pts[:, 0], pts[:, 1], "stand")
     prepared = prepare_route(route, Planner())
     assert prepared.pushback_left_out_m["start"] == pytest.approx(80.0)
@@ -191,10 +196,7 @@ def test_stops_and_deadlines_on_the_taxi_survive_the_pushbacks_cut():
 def test_the_pushbacks_cut_keeps_every_per_vertex_array_of_the_taxi():
     """Pushbacks at both ends: the times, given limits, deadlines and stops of the taxi's
     vertices are kept, each at its vertex; the first pose counts from the route's own."""
-    taxi = np.array([[0.0, 0.0], [500.0, 0.0], [500.0, 400.0]])
-    pts = stand_route(80.0, 170.0, taxi)
-    pts = np.concatenate([pts, [[500.0 + 50 * np.sin(np.deg2rad(10)),
-                                 400.0 - 50 * np.cos(np.deg2rad(10))]]])
+    pts = stands_at_both_ends()
     n = len(pts)
     times, limit = np.arange(n) * 10.0 + 3.0, np.array([9.0, 6.0, 5.0, 4.0, 2.0])
     dwell, arrive = np.array([0.0, 0.0, 20.0, 0.0, 0.0]), np.array([np.nan, np.nan, 99.0,
@@ -216,10 +218,7 @@ def test_the_pushbacks_cut_keeps_every_per_vertex_array_of_the_taxi():
 def test_a_stop_or_deadline_on_a_pushback_that_is_cut_is_an_error(key, pose):
     """A stop or deadline on the stand link (either end) would be dropped with it: refused,
     naming the input pose and the key."""
-    taxi = np.array([[0.0, 0.0], [500.0, 0.0], [500.0, 400.0]])
-    pts = stand_route(80.0, 170.0, taxi)
-    pts = np.concatenate([pts, [[500.0 + 50 * np.sin(np.deg2rad(10)),
-                                 400.0 - 50 * np.cos(np.deg2rad(10))]]])
+    pts = stands_at_both_ends()
     values = np.zeros(5) if key == "dwell_s" else np.full(5, np.nan)
     values[2] = 20.0 if key == "dwell_s" else 300.0  # a given one on the taxi: kept
     values[pose] = 30.0

@@ -16,6 +16,7 @@ import json
 
 import numpy as np
 import pytest
+from conftest import watch_solves
 from test_online_core import ROUTE, X, Y
 
 from taxi_planner import plan as plan_module
@@ -126,20 +127,13 @@ def test_a_seed_that_fails_falls_back_to_a_cold_start(base, replans, monkeypatch
         seed = seed_from_plan(previous, grid)
         return dataclasses.replace(seed, beta=np.full(grid.n_points, np.nan))
 
-    solves, real = [], plan_module.solve
-
-    def timed(*args, **kwargs):  # the first solve (the warm attempt's) marked by its times
-        new = real(*args, **kwargs)
-        if not solves:
-            new = dataclasses.replace(new, solve_time=new.solve_time + 100.0,
-                                      setup_time=new.setup_time + 1000.0)
-        solves.append(new)
-        return new
-
     monkeypatch.setattr(plan_module, "seed_from_plan", broken)
-    monkeypatch.setattr(plan_module, "solve", timed)
+    watched = watch_solves(monkeypatch, lambda k, new: dataclasses.replace(  # the warm attempt's
+        new, solve_time=new.solve_time + 100.0, setup_time=new.setup_time + 1000.0)
+        if k == 1 else new)
     start, cold, _ = replans[0.5]
     plan = plan_route(ROUTE, Params(), start=start, warm=base)
+    solves = [answer for _, answer in watched]
     assert plan.summary["warm_start"] is False
     assert plan.summary["warm_start_fallback"].startswith("solver status invalid_data")
     assert solves[0].status == "invalid_data" and len(solves) == 1 + plan.summary["iterations"]
