@@ -6,8 +6,9 @@ T, C, HT and HC on the reference route (1x), its first straight-turn-straight (a
 and the reference pattern of five straights and four turns tiled 3 and 10 times; the heat
 budget scales with route length. toppra (seidel) solves the time-optimal setup on the same
 grid. Default model (sideslip cornering, exact power, temperature, steering and jerk limits):
-the reference route and every route in ../shared/data/routes. Every plan through every back
-end in `taxi_planner.solve.backends.BACKENDS` (or those named), medians of --repeats.
+the reference route and every route in ../shared/data/routes. Every plan through `auto` (what
+a user gets) and every back end in `taxi_planner.solve.backends.BACKENDS` (or those named;
+reach only where it applies, setup T), medians of --repeats.
 
 Run: `make bench`, or `.venv/bin/python benchmarks/bench_plan.py [--repeats 5]
 [--backends clarabel,ipm] [--json out.json]`.
@@ -76,15 +77,21 @@ def row(plan, wall: float) -> dict:
             "travel_time_s": s["travel_time_s"], "fuel_kg": s["fuel_kg"]}
 
 
+def applies(solver: str, setup: str) -> bool:
+    """reach solves the time-optimal paper model only (T); every other back end all setups."""
+    return solver != "reach" or setup == "T"
+
+
 def cold_start(backends: list[str]) -> dict[str, float]:
-    """The first plan of a process per back end (the 0.3x route, setup C), which pays for
-    importing and loading (or, on a fresh clone, compiling) the numba code: a node pays it
-    once at start-up. Every later number is warm."""
+    """The first plan of a process per back end (the 0.3x route, setup C; T for reach), which
+    pays for importing and loading (or, on a fresh clone, compiling) the numba code: a node
+    pays it once at start-up. Every later number is warm."""
     x, y = route_of_size(0.3).points()
     route = RouteInput(x, y, "warm-up")
     out = {}
     for solver in backends:
-        params = paper_setup(Params()).replace("planner", power_model="line", solver=solver)
+        params = paper_setup(Params()).replace("planner", power_model="line", solver=solver,
+                                               epsilon=1.0 if solver == "reach" else 0.0)
         out[solver], _ = median_time(partial(plan_route, route, params), 1)
         print(f"cold start, {solver}: first plan {out[solver] * 1e3:.0f} ms", flush=True)
     return out
@@ -100,26 +107,26 @@ def paper_model(backends: list[str], repeats: int) -> list[dict]:
         x, y = route_of_size(factor).points()
         route = RouteInput(x, y, f"x{factor}")
         scale = route_of_size(factor).length / ReferenceRoute().length
-        for name, eps, heat, _ in SETUPS:
+        for setup, eps, heat, _ in SETUPS:
             heat = None if heat is None else heat * scale  # the HT budget per metre of route
             base = paper_setup(Params()).replace("planner", epsilon=eps, heat_limit=heat,
                                                  power_model="line")
             peer = None
-            for solver in backends:
+            for solver in (b for b in backends if applies(b, setup)):
                 params = base.replace("planner", solver=solver)
                 wall, plan = median_time(partial(plan_route, route, params), repeats)
-                r = {"size": factor, "setup": name, "solver": solver, **row(plan, wall)}
-                if name == "T" and peer is None:
+                r = {"size": factor, "setup": setup, "solver": solver, **row(plan, wall)}
+                if setup == "T" and peer is None:
                     peer, (t_opt, _) = median_time(partial(toppra_time, plan.grid, params),
                                                    repeats)
                     r["toppra_time_s"] = t_opt
-                if name == "T":
+                if setup == "T":
                     r["toppra_ms"] = peer * 1e3
                     r["toppra_ratio"] = wall / peer
                 rows.append(r)
                 extra = (f"{r['toppra_ms']:10.1f} {r['toppra_ratio']:8.2f}x"
-                         if name == "T" else "")
-                print(f"{factor:>5} {r['points']:7d} {name:>5} {solver:>9} "
+                         if setup == "T" else "")
+                print(f"{factor:>5} {r['points']:7d} {setup:>5} {solver:>9} "
                       f"{r['median_ms']:10.1f} {r['solve_ms']:9.1f} {r['us_per_point']:9.1f} "
                       f"{extra}", flush=True)
     return rows
@@ -135,7 +142,7 @@ def default_model(backends: list[str], repeats: int) -> list[dict]:
     rows = []
     for name, spec in routes:
         route = load_route(spec)
-        for solver in backends:
+        for solver in (b for b in backends if b != "reach"):
             params = Params().replace("planner", solver=solver)
             try:
                 wall, plan = median_time(partial(plan_route, route, params), repeats)
@@ -161,20 +168,21 @@ def targets(paper: list[dict], default: list[dict], backends: list[str]) -> None
         per_point = {r["size"]: r["us_per_point"] for r in paper
                      if r["solver"] == solver and r["setup"] == "T"}
         ours = [r["median_ms"] for r in default if r["solver"] == solver and "failed" not in r]
+        model = (f"default model worst route median {max(ours):.0f} ms, median over routes "
+                 f"{statistics.median(ours):.0f} ms (target 250, goal 100); " if ours else "")
         print(f"{solver:>9}: T at {t['points']} points {t['median_ms']:.0f} ms = "
               f"{t['toppra_ratio']:.2f}x toppra (target <= 1, goal 1/3); slowest setup "
-              f"{slowest['setup']} {slowest['median_ms']:.0f} ms (target 100); default model "
-              f"worst route median {max(ours):.0f} ms, median over routes "
-              f"{statistics.median(ours):.0f} ms (target 250, goal 100); us/point at 10x / 1x "
-              f"{per_point[10] / per_point[1]:.2f} (target <= 1.3)")
+              f"{slowest['setup']} {slowest['median_ms']:.0f} ms (target 100); {model}"
+              f"us/point at 10x / 1x {per_point[10] / per_point[1]:.2f} (target <= 1.3)")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5, help="paper model")
     parser.add_argument("--default-repeats", type=int, default=5, help="default model")
-    parser.add_argument("--backends", default=",".join(BACKENDS),
-                        help=f"comma-separated, of {', '.join(BACKENDS)}")
+    parser.add_argument("--backends", default=",".join(["auto", *BACKENDS]),
+                        help=f"comma-separated, of auto, {', '.join(BACKENDS)} (reach: setup T "
+                             "only)")
     parser.add_argument("--json", help="write every row here")
     args = parser.parse_args()
     backends = args.backends.split(",")

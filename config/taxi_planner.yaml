@@ -49,4 +49,4 @@ taxi_planner:
       max_deviation: 5.0               # m, largest distance from the route polyline
       cornering_model: sideslip        # sideslip (free beta, SCP) or paper (beta = 0)
       power_model: exact               # exact eq. (12) by sequential tangents, or line (eq. 28)
-      solver: auto                     # auto (= clarabel), clarabel (direct build), cvxpy or ipm
+      solver: auto                     # auto (reach where it applies, else clarabel), clarabel, cvxpy, ipm or reach

@@ -22,7 +22,8 @@ CORNERING_MODELS = ("sideslip", "paper")
 POWER_MODELS = ("exact", "line")
 SMOOTHING = ("auto", "fillet", "spline")
 THERMAL_LIMITS = ("temperature", "none")
-SOLVERS = ("auto", "clarabel", "cvxpy", "ipm")  # solve.backends.BACKENDS; auto: solve.backends.AUTO
+# solve.backends.BACKENDS; auto: reach where it applies, else solve.backends.AUTO
+SOLVERS = ("auto", "clarabel", "cvxpy", "ipm", "reach")
 
 
 def _p(default, unit, lo, hi, doc, source, *, lo_open=False, nullable=False, choices=None):
@@ -176,8 +177,9 @@ class Planner:
                           choices=POWER_MODELS)
     solver: str = _p("auto", "", None, None, "convex solver back end: clarabel (direct "
                      "scipy.sparse build, Clarabel), cvxpy (the readable reference model), ipm "
-                     "(direct build, the banded interior-point method), or auto (the fastest: "
-                     "clarabel)", "issue 9", choices=SOLVERS)
+                     "(direct build, the banded interior-point method), reach (the "
+                     "time-optimal paper model only, by reachability), or auto (reach where "
+                     "it applies, else clarabel)", "issue 9", choices=SOLVERS)
 
 
 SECTIONS: dict[str, type] = {"aircraft": Aircraft, "motor": Motor, "apu": Apu,

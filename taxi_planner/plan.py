@@ -158,6 +158,7 @@ def plan_on_grid(grid: Grid, params: Params, started: float | None = None,
     if fallback is not None:
         plan.summary["warm_start_fallback"] = fallback
     plan.summary["solver_status"] = sol.status  # of the last solve: optimal or optimal_inaccurate
+    plan.summary["solver"] = sol.backend  # the back end of the last solve (auto: which one)
     plan.summary["solve_time_s"] = sol.solve_time + spent[0]  # the convex solver's, all solves
     plan.summary["build_time_s"] = sol.setup_time + spent[1]  # building the conic problems
     plan.summary["wall_time_s"] = time.perf_counter() - started
@@ -549,6 +550,17 @@ def _close(a: float, b: float, rel: float = REL_TOL) -> bool:
     return abs(a - b) <= rel * max(abs(a), abs(b), 1e-12)
 
 
+def end_nose_forces(plan: Plan) -> np.ndarray:
+    """(2, n - 1) N: the nose-gear force each interval needs at its start's and its end's
+    speed (the bound holds at both, conic.build): the held force plus eq. (24)'s slope in b
+    at the interval's curvature and sideslip times b there less b at the midpoint."""
+    g, b = plan.grid, plan.v**2
+    kappa, kappa_rate = model.interval_curvature(g.s, g.curvature)
+    slope = model.effort_map(kappa, kappa_rate, plan.slip, plan.params.aircraft).B[:, 2]
+    held = plan.held("nose_gear_force")
+    return np.stack([held + slope * (end - midpoints(b)) for end in (b[:-1], b[1:])])
+
+
 def verify(plan: Plan, sol, start_acceleration: float | None = None) -> None:
     """Independent checks of a solver answer; raises VerificationError on any failure."""
     g, p = plan.grid, plan.params
@@ -602,7 +614,7 @@ def verify(plan: Plan, sol, start_acceleration: float | None = None) -> None:
         power = np.maximum(np.abs(plan.power_left), np.abs(plan.power_right))
         if power.max() > mo.power_max * (1 + 1e-4):
             problems.append(f"power bound (12) violated: {power.max() / 1e3:.1f} kW")
-    if np.any(np.abs(plan.nose_gear_force) > ac.nose_force_max * (1 + BOUND_TOL)):
+    if np.any(np.abs(end_nose_forces(plan)) > ac.nose_force_max * (1 + BOUND_TOL)):
         problems.append("nose-gear force bound violated")
     if np.any(plan.v > g.speed_limit * (1 + BOUND_TOL)):
         problems.append("speed limit (34) violated")

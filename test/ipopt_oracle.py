@@ -10,7 +10,8 @@ smooth nonlinear programme that IPOPT solves by its own interior-point method:
   means of the ends), kappa' the interval's slope;
 - eqs. (23)-(25) as equality constraints at the interval midpoints;
 - bounds (11), the power line (28) on |T| at both ends of each interval, the nose-gear
-  bound, eq. (34), b(0), b(end);
+  bound at both ends' b of each interval (eq. 24 there: F_yf + m kappa (b_end - b_mid)),
+  eq. (34), b(0), b(end);
 - cost eps C_T + (1 - eps) C_F, eqs. (30) and (32): time sum 2 ds / (sqrt b_i + sqrt b_i+1),
   drive fuel c_1 / R_R times the sum of (T_l^+ + T_r^+) ds;
 - heat (29) per motor as dt T^2 per interval.
@@ -69,6 +70,8 @@ def ipopt_plan(s, curvature, speed_limit, params: Params, epsilon: float,
         for end in (line[:-1], line[1:]):
             add(end - tt, 0, np.inf)
             add(end + tt, 0, np.inf)
+    for end in (b[:-1], b[1:]):  # the nose-gear bound at both ends' b, by eq. (24)
+        add((f_yf + ac.mass * kap_mid * (end - b_mid)) / f_ref, -1, 1)
     add(p_l - tl, 0, np.inf)  # positive parts
     add(p_r - tr, 0, np.inf)
     root = ca.sqrt(bt)  # sqrt(b) / v_ref

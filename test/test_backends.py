@@ -27,8 +27,9 @@ from taxi_planner.solve.problem import LIMIT_WEIGHT, SMOOTHING
 
 REFERENCE = "cvxpy"
 # ipm is held to the reference apart (test_ipm_on_the_sequential_loop_solves): at the
-# comparisons' 1e-8 feasibility it sometimes stops at its iteration limit
-OTHERS = [name for name in BACKENDS if name not in (REFERENCE, "ipm")]
+# comparisons' 1e-8 feasibility it sometimes stops at its iteration limit; reach solves the
+# time-optimal case only, and test_reach holds it to the reference there
+OTHERS = [name for name in BACKENDS if name not in (REFERENCE, "ipm", "reach")]
 OBJECTIVE_TOL = 1e-6  # relative, the issue's
 # The comparisons solve to a 1e-7 gap: at the planner's own 1e-6 (SOLVER_OPTS) each answer
 # lies within 1e-6 of the optimum, so two of them differ by up to a few 1e-6 (observed

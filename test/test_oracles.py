@@ -62,9 +62,11 @@ def test_time_optimal_matches_toppra(reference_route, line_plans):
     """T against TOPP-RA on the same grid. TOPP-RA checks its constraints at the nodes; the
     planner holds each torque over its interval within the power line at both ends' speeds
     (exact for the held torque), which costs time where the line binds on the 20 m straight
-    intervals: a first-order grid error, +0.30 % at the default grid, +0.17 % at 10 m and
-    +0.09 % at 5 m straights (observed), never faster. So the check runs at 5 m, where a
-    torque bound 5 % low or a power line 5 % steeper (+0.2 %) is caught."""
+    intervals, and the nose-gear bound at both ends' speeds with each curve interval's own
+    curvature (conic.build): first-order grid errors, never faster. Observed +0.37 % at the
+    default grid and +0.15 % at 5 m straights (+0.30 % and +0.09 % with the nose-gear bound
+    at the midpoints alone; +0.07 % at 2 m straights and 0.5 m in curves). So the check runs
+    at 5 m, where a torque bound 5 % low or a power line 5 % steeper (+0.2 %) is caught."""
     plan = line_plans["T"]
     t_toppra, _ = toppra_time(plan.grid, plan.params)
     gap = plan.summary["travel_time_s"] / t_toppra - 1
@@ -72,7 +74,7 @@ def test_time_optimal_matches_toppra(reference_route, line_plans):
     fine = plan_route(reference_route, plan.params.replace("planner", ds_straight=5.0))
     t_fine, v_fine = toppra_time(fine.grid, fine.params)
     gap_fine = fine.summary["travel_time_s"] / t_fine - 1
-    assert 0 < gap_fine < min(1e-3, 0.4 * gap)  # shrinks with the grid step
+    assert 0 < gap_fine < min(2e-3, 0.5 * gap)  # shrinks with the grid step
     assert np.abs(fine.v - v_fine).max() < 0.02 * fine.v.max()
 
 

@@ -7,12 +7,14 @@ data is `"name": functools.partial(conic.solve_with, its_conic_solver)` (conic.C
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 
+from ..errors import InputError
 from ..model.vehicle import EffortMap
 from ..params import Params
 from ..route.geometry import Grid
-from . import clarabel_backend, ipm_backend
+from . import clarabel_backend, ipm_backend, reach
 from .problem import Solution
 
 
@@ -28,15 +30,29 @@ BACKENDS: dict[str, Callable[..., Solution]] = {
     "clarabel": clarabel_backend.solve,  # direct scipy.sparse build, Clarabel
     "cvxpy": _cvxpy,  # the readable reference model
     "ipm": ipm_backend.solve,  # direct build, the banded interior-point method (ipm.py)
+    "reach": reach.solve,  # the time-optimal case only, exactly, in two passes (reach.py)
 }
-AUTO = "clarabel"  # the fastest back end that supports every model
+AUTO = "clarabel"  # the fastest back end that supports every model; reach first where it can
 
 
 def backend(name: str) -> Callable[..., Solution]:
-    """The solve function of a back end name (or auto)."""
+    """The solve function of a back end name (auto: AUTO; solve tries reach first)."""
     return BACKENDS[AUTO if name == "auto" else name]
 
 
 def solve(grid: Grid, effort: EffortMap, params: Params, *args, **kwargs) -> Solution:
-    """cvxpy_backend.solve's problem, by the back end params.planner.solver names."""
-    return backend(params.planner.solver)(grid, effort, params, *args, **kwargs)
+    """cvxpy_backend.solve's problem, by the back end params.planner.solver names.
+
+    auto: reach where the call is its time-optimal case (reach.py), else AUTO. reach named
+    for any other call is an InputError that says why (one line)."""
+    name = params.planner.solver
+    if name in ("auto", "reach"):
+        sol = reach.solve(grid, effort, params, *args, **kwargs)
+        if sol.status != reach.UNSUPPORTED:
+            return dataclasses.replace(sol, backend="reach")
+        if name == "reach":
+            why = reach.why_unsupported(grid, effort, params, *args, **kwargs)
+            raise InputError(f"planner.solver = reach solves the time-optimal paper model "
+                             f"only: {why}; use auto or clarabel")
+    sol = backend(name)(grid, effort, params, *args, **kwargs)
+    return dataclasses.replace(sol, backend=AUTO if name == "auto" else name)

@@ -224,8 +224,8 @@ def build(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
         dbeta = interval_derivative_matrix(grid.s) @ beta
         ddbeta = interval_second_derivative_matrix(grid.s) @ beta
 
-    def affine(col: int) -> Affine:
-        out = effort.A[:, col] * a + effort.B[:, col] * b_mid + effort.C[:, col]
+    def affine(col: int, b_at: Affine = b_mid) -> Affine:
+        out = effort.A[:, col] * a + effort.B[:, col] * b_at + effort.C[:, col]
         if free:
             out = (out + effort.D_beta[:, col] * beta_mid + effort.D_dbeta[:, col] * dbeta
                    + effort.D_ddbeta[:, col] * ddbeta)
@@ -235,9 +235,18 @@ def build(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     tl, tr, f = (affine(col).compact() / bound for col, bound in enumerate((t_ref, t_ref, f_ref)))
     # eq. (34) speed limits
     cones.nonneg(grid.speed_limit**2 / b_ref - bt)
-    # eq. (11) torque bounds and the nose-gear bound (elastic: plus slack)
-    for effort_row in (tl, tr, f):
+    # eq. (11) torque bounds (elastic: plus slack)
+    for effort_row in (tl, tr):
         cones.abs_le(effort_row, 1 + sigma)
+    # the nose-gear bound at both ends' b of each interval. The force is held over the
+    # interval at its midpoint state (eqs. 23-25); the force the interval's curvature needs
+    # is affine in b (v^2), so bounded at both ends it is bounded at every speed the interval
+    # passes through, as the power limit is below. At the midpoint alone an interval could be
+    # entered faster than its curvature allows, and b alternate node to node under a binding
+    # bound in a tight arc (the time sees that only at second order). Both ends also make
+    # every row monotone in speed, which reach.py needs.
+    for end in (b[:-1], b[1:]):
+        cones.abs_le(affine(2, end).compact() / f_ref, 1 + sigma)
     # eq. (30) epigraphs: c^2 <= b, d (c_i + c_i+1) >= 1
     if stops.size:
         moving = np.setdiff1d(np.arange(1, n - 1), stops)

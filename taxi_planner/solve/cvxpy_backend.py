@@ -104,8 +104,8 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
         dbeta = interval_derivative_matrix(grid.s) @ beta
         ddbeta = interval_second_derivative_matrix(grid.s) @ beta
 
-    def affine(col: int) -> cp.Expression:
-        out = (cp.multiply(effort.A[:, col], a) + cp.multiply(effort.B[:, col], b_mid)
+    def affine(col: int, b_at: cp.Expression = b_mid) -> cp.Expression:
+        out = (cp.multiply(effort.A[:, col], a) + cp.multiply(effort.B[:, col], b_at)
                + effort.C[:, col])
         if free:
             out = (out + cp.multiply(effort.D_beta[:, col], beta_mid)
@@ -123,8 +123,11 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
         bt <= grid.speed_limit**2 / b_ref,
         bt[0] == pl.start_speed**2 / b_ref,
         bt[-1] == pl.end_speed**2 / b_ref,
-        # eq. (11) torque bounds and the nose-gear bound (elastic: plus slack)
-        cp.abs(tl) <= 1 + sigma, cp.abs(tr) <= 1 + sigma, cp.abs(f) <= 1 + sigma,
+        # eq. (11) torque bounds (elastic: plus slack); the nose-gear bound at both ends' b
+        # of each interval (conic.build says why)
+        cp.abs(tl) <= 1 + sigma, cp.abs(tr) <= 1 + sigma,
+        cp.abs(affine(2, b[:-1]) / f_ref) <= 1 + sigma,
+        cp.abs(affine(2, b[1:]) / f_ref) <= 1 + sigma,
         # eq. (30) epigraphs: c^2 <= b (where it moves), d (c_i + c_i+1) >= 1
         _rotated_soc(bt[moving], np.ones(moving.size), c[moving]) if rest.size
         else _rotated_soc(bt, np.ones(n), c),

@@ -79,6 +79,7 @@ class Solution:
     slack: np.ndarray | None = None  # elastic mode: bound violation per point (of T_max, F_max)
     beta: np.ndarray | None = None  # rad, the free sideslip where the effort map has one
     limit_slack: dict | None = None  # name -> slack per point / interval of LimitRows' limits
+    backend: str = ""  # the back end that solved it (solve.backends.solve names it)
 
 
 def power_tangent(b_hat: np.ndarray, wheel_factor: np.ndarray, params: Params,
