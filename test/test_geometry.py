@@ -64,6 +64,19 @@ def test_sparse_samples_of_a_circle():
                                np.gradient(geo["curvature"], s)[inner], rtol=0, atol=1e-9)
 
 
+def test_the_table_is_the_path_sampled_at_its_arc_lengths():
+    """SmoothPath.table reuses the first derivative its arc-length table was built from:
+    the same geometry as sample at the table's s (a dense input: 4 table steps per point;
+    the reference route's 1 m points, its first 200 m)."""
+    x, y = ReferenceRoute().points()
+    path = SmoothPath(x[:200], y[:200])
+    table = path.table()
+    assert table["s"].size - 1 == 4 * 200  # 4 per input point: more than 0.25 m apart
+    again = path.sample(table["s"])
+    for key, value in again.items():
+        np.testing.assert_allclose(table[key], value, rtol=1e-12, atol=1e-12, err_msg=key)
+
+
 def test_reference_clothoids_match_analytic_curvature():
     ref = ReferenceRoute()
     path = SmoothPath(*ref.points())

@@ -163,9 +163,10 @@ class SmoothPath:
         chord = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
         degree = min(5, x.size - 1)
         self._spline = make_interp_spline(chord, np.column_stack([x, y]), k=degree)
-        n_table = max(int(chord[-1] / TABLE_STEP), 8 * x.size, 64)
+        n_table = max(int(chord[-1] / TABLE_STEP), 4 * x.size, 64)
         u = np.linspace(0.0, chord[-1], n_table + 1)
-        speed = np.linalg.norm(self._spline(u, 1), axis=1)
+        self._d1 = self._spline(u, 1)
+        speed = np.linalg.norm(self._d1, axis=1)
         self._u = u
         self._s = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(u))])
         self._table: dict[str, np.ndarray] | None = None
@@ -178,8 +179,14 @@ class SmoothPath:
 
     def sample(self, s: np.ndarray) -> dict[str, np.ndarray]:
         """x, y, heading, curvature and curvature rate at arc lengths s (m)."""
-        u = np.interp(s, self._s, self._u)
-        (x, y), (x1, y1), (x2, y2), (x3, y3) = (self._spline(u, k).T for k in range(4))
+        return self._at(np.interp(s, self._s, self._u))
+
+    def _at(self, u: np.ndarray, first: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """sample at spline parameters u, with the first derivative there if known."""
+        x, y = self._spline(u).T
+        x1, y1 = (self._spline(u, 1) if first is None else first).T
+        x2, y2 = self._spline(u, 2).T
+        x3, y3 = self._spline(u, 3).T
         speed2 = x1 * x1 + y1 * y1
         speed = np.sqrt(speed2)
         cross = x1 * y2 - y1 * x2
@@ -191,8 +198,8 @@ class SmoothPath:
     def table(self) -> dict[str, np.ndarray]:
         """The dense arc-length table (about every 0.25 m) with its geometry, evaluated once
         (the route's preparation reads it twice; the arrays are shared: read only)."""
-        if self._table is None:
-            self._table = dict(s=self._s, **self.sample(self._s))
+        if self._table is None:  # at the table's own parameters u
+            self._table = dict(s=self._s, **self._at(self._u, self._d1))
         return dict(self._table)
 
 
