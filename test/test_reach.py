@@ -84,6 +84,16 @@ def test_infeasible_problem_has_the_same_status(monkeypatch):
     assert ref.status == clar.status == sol.status == "infeasible"
 
 
+def test_a_boundary_speed_above_its_speed_limit_is_infeasible(t_calls):
+    """Route preparation refuses one before any solve; the solvers see the row
+    v_0^2 <= limit^2 (34) with no variable in it, and say infeasible alike."""
+    args, kwargs = t_calls["reference T"]
+    grid, effort, params = args[:3]
+    fast = params.replace("planner", start_speed=float(grid.speed_limit[0]) + 0.5)
+    assert reach.solve(grid, effort, fast, *args[3:], **kwargs).status == "infeasible"
+    assert backend("clarabel")(grid, effort, fast, *args[3:], **kwargs).status == "infeasible"
+
+
 def test_plans_through_auto_use_reach_where_it_applies(monkeypatch, reference_route):
     """auto takes reach for the T setup, and Clarabel for the fuel-optimal C; the plans
     are the same as Clarabel's, verified."""

@@ -191,8 +191,8 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     if _not_lattice(grid, cy, cx) is not None:
         return failed(UNSUPPORTED, n, 0.0, time.perf_counter() - t0)
     lo, hi = np.zeros(n), grid.speed_limit**2 / b_ref  # eq. (34)
-    lo[0] = hi[0] = pl.start_speed**2 / b_ref
-    lo[-1] = hi[-1] = pl.end_speed**2 / b_ref
+    for end, speed in ((0, pl.start_speed), (-1, pl.end_speed)):  # fixed, within (34)
+        lo[end], hi[end] = speed**2 / b_ref, min(hi[end], speed**2 / b_ref)
     hi[grid.stops] = 0.0
     t1 = time.perf_counter()
     x, empty = _passes(cy, cx, g, lo, hi, TOL)
