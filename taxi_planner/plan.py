@@ -550,10 +550,13 @@ def _close(a: float, b: float, rel: float = REL_TOL) -> bool:
     return abs(a - b) <= rel * max(abs(a), abs(b), 1e-12)
 
 
-def end_nose_forces(plan: Plan) -> np.ndarray:
-    """(2, n - 1) N: the nose-gear force each interval needs at its start's and its end's
-    speed (the bound holds at both, conic.build): the held force plus eq. (24)'s slope in b
-    at the interval's curvature and sideslip times b there less b at the midpoint."""
+def bounded_nose_forces(plan: Plan) -> np.ndarray:
+    """N: the nose-gear forces the bound holds for (conic.build): with the free sideslip the
+    held force per interval; with a prescribed one, (2, n - 1), the force each interval needs
+    at its start's and its end's speed, the held force plus eq. (24)'s slope in b at the
+    interval's curvature and sideslip times b there less b at the midpoint."""
+    if plan.cornering_model == "sideslip":
+        return plan.held("nose_gear_force")
     g, b = plan.grid, plan.v**2
     kappa, kappa_rate = model.interval_curvature(g.s, g.curvature)
     slope = model.effort_map(kappa, kappa_rate, plan.slip, plan.params.aircraft).B[:, 2]
@@ -614,7 +617,7 @@ def verify(plan: Plan, sol, start_acceleration: float | None = None) -> None:
         power = np.maximum(np.abs(plan.power_left), np.abs(plan.power_right))
         if power.max() > mo.power_max * (1 + 1e-4):
             problems.append(f"power bound (12) violated: {power.max() / 1e3:.1f} kW")
-    if np.any(np.abs(end_nose_forces(plan)) > ac.nose_force_max * (1 + BOUND_TOL)):
+    if np.any(np.abs(bounded_nose_forces(plan)) > ac.nose_force_max * (1 + BOUND_TOL)):
         problems.append("nose-gear force bound violated")
     if np.any(plan.v > g.speed_limit * (1 + BOUND_TOL)):
         problems.append("speed limit (34) violated")

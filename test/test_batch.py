@@ -192,10 +192,9 @@ def test_resume_refuses_other_parameters(slice_run, slice_file, tmp_path, capsys
 def test_pareto_time_fuel_trade_off(ray_local, day_features, tmp_path, capsys):
     """Movements 4 and 5 at C (epsilon 0), T (1) and a mix: T is fastest, C burns least.
 
-    Time and fuel to 1e-3: zero effort reversals is not a convex condition; the sequential
-    loop's reversal rows depend on its path, so a plan is optimal for its rows, not globally
-    (here the mix has burnt 0.04 % more than T, and T taken 0.07 % longer than the mix,
-    README "Real airport routes")."""
+    Fuel to 1e-3: zero effort reversals is not a convex condition; the sequential loop's
+    reversal rows depend on its path, so a plan is optimal for its rows, not globally (here
+    the mix burnt 0.04 % more than T, README "Real airport routes")."""
     part = _write(tmp_path / "two.geojson", day_features[3:5])
     rc, _, err = _batch(capsys, part, "--epsilon", 0.5, "--pareto", "--out", tmp_path / "p")
     assert rc == 0, err
@@ -203,8 +202,8 @@ def test_pareto_time_fuel_trade_off(ray_local, day_features, tmp_path, capsys):
     assert summary["settings"] == [0.5, 0.0, 1.0]
     front = {p["epsilon"]: p for p in summary["front"]}
     assert front[0.0]["movements"] == 2
-    assert front[1.0]["travel_time_s"] <= front[0.5]["travel_time_s"] * (1 + 1e-3), front
-    assert front[0.5]["travel_time_s"] <= front[0.0]["travel_time_s"] * (1 + 1e-3), front
+    assert front[1.0]["travel_time_s"] <= front[0.5]["travel_time_s"] <= front[0.0][
+        "travel_time_s"]
     assert front[0.0]["fuel_kg"] <= front[0.5]["fuel_kg"] * (1 + 1e-3), front
     assert front[0.5]["fuel_kg"] <= front[1.0]["fuel_kg"] * (1 + 1e-3), front
     assert (tmp_path / "p" / "pareto.png").stat().st_size > 10_000

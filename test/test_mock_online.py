@@ -117,12 +117,8 @@ def test_a_new_plan_of_the_same_route_is_continued(km_plan):
         loop.spin_until(loop.mock.paused, 10, "pause")
         _publish(loop, km_plan, header, loop.mock.sim_stamp())
         _say(loop, header, "planned")
-        # the replan starts while the plan coasts (150-330 m), before it brakes at the
-        # motors' limit into the turn at 377 m: the probe sees the state up to ~100 m late at
-        # this time scale, and from a state 0.1 m/s fast in that braking, with the motors
-        # derated, no plan makes the turn (observed at 349 m with a trigger at 250 m)
         loop.spin_until(lambda: loop.got["status"] and float(
-            loop.values().get("along_track_s_m", 0)) > 150, 60, "s > 150 m")
+            loop.values().get("along_track_s_m", 0)) > 250, 60, "s > 250 m")
         _say(loop, header, "replanning")
         loop.spin_until(loop.mock.paused, 10, "pause for the replan")
         mock = loop.mock.mock

@@ -66,10 +66,10 @@ def test_the_solved_answers_pass(answers, which):
     plan, sol = answers[which]
     assert plan is answers["plans"][0 if which == "line" else 1]
     plan_module.verify(plan, sol)
-    # both at the nose-gear bound (at an interval's end speed), the default one at the
-    # torque bound (11) as well: a tighter check would refuse them
+    # both at the nose-gear bound (the paper model's at an interval's end speed), the default
+    # one at the torque bound (11) as well: a tighter check would refuse them
     mo, ac = plan.params.motor, plan.params.aircraft
-    assert np.abs(plan_module.end_nose_forces(plan)).max() == pytest.approx(
+    assert np.abs(plan_module.bounded_nose_forces(plan)).max() == pytest.approx(
         ac.nose_force_max, rel=1e-4)
     if which == "full":
         tq = np.maximum(np.abs(plan.torque_left), np.abs(plan.torque_right))

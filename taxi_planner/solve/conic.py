@@ -238,14 +238,15 @@ def build(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     # eq. (11) torque bounds (elastic: plus slack)
     for effort_row in (tl, tr):
         cones.abs_le(effort_row, 1 + sigma)
-    # the nose-gear bound at both ends' b of each interval. The force is held over the
-    # interval at its midpoint state (eqs. 23-25); the force the interval's curvature needs
-    # is affine in b (v^2), so bounded at both ends it is bounded at every speed the interval
-    # passes through, as the power limit is below. At the midpoint alone an interval could be
-    # entered faster than its curvature allows, and b alternate node to node under a binding
-    # bound in a tight arc (the time sees that only at second order). Both ends also make
-    # every row monotone in speed, which reach.py needs.
-    for end in (b[:-1], b[1:]):
+    # the nose-gear bound. The force is held over the interval at its midpoint state (eqs.
+    # 23-25). With a prescribed sideslip (the paper's zero) the force the interval's
+    # curvature needs is exactly affine in b (v^2), so the bound at both ends' b holds it at
+    # every speed the interval passes through, as the power limit is below; at the midpoint
+    # alone an interval could be entered faster than its curvature allows. Both ends also
+    # make every row monotone in speed, which reach.py needs. With the free sideslip that
+    # slope in b is the linearisation's, and the bound stays on the held (midpoint) force,
+    # where the sequential loop checks eqs. (23)-(25) with the exact model.
+    for end in ((b_mid,) if free else (b[:-1], b[1:])):
         cones.abs_le(affine(2, end).compact() / f_ref, 1 + sigma)
     # eq. (30) epigraphs: c^2 <= b, d (c_i + c_i+1) >= 1
     if stops.size:

@@ -123,16 +123,17 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
         bt <= grid.speed_limit**2 / b_ref,
         bt[0] == pl.start_speed**2 / b_ref,
         bt[-1] == pl.end_speed**2 / b_ref,
-        # eq. (11) torque bounds (elastic: plus slack); the nose-gear bound at both ends' b
-        # of each interval (conic.build says why)
+        # eq. (11) torque bounds (elastic: plus slack)
         cp.abs(tl) <= 1 + sigma, cp.abs(tr) <= 1 + sigma,
-        cp.abs(affine(2, b[:-1]) / f_ref) <= 1 + sigma,
-        cp.abs(affine(2, b[1:]) / f_ref) <= 1 + sigma,
         # eq. (30) epigraphs: c^2 <= b (where it moves), d (c_i + c_i+1) >= 1
         _rotated_soc(bt[moving], np.ones(moving.size), c[moving]) if rest.size
         else _rotated_soc(bt, np.ones(n), c),
         _rotated_soc(d, c[:-1] + c[1:], np.ones(m)),
     ]
+    # the nose-gear bound: on the held force with the free sideslip, else at both ends' b of
+    # each interval (conic.build says why)
+    cons += ([cp.abs(f) <= 1 + sigma] if free else
+             [cp.abs(affine(2, end) / f_ref) <= 1 + sigma for end in (b[:-1], b[1:])])
     if rest.size:  # hold-short stops: v = 0 there; c = 0 where at rest
         cons += [bt[grid.stops] == 0, c[rest] == 0]
     if free:
