@@ -14,16 +14,19 @@ from conftest import PAPER
 from test_backends import FIRST_TURN, TIGHT, recorded_solves, solver_objective
 
 from taxi_planner.apps.table2 import table2_params
-from taxi_planner.compiled import HAVE_NUMBA
 from taxi_planner.errors import InputError
 from taxi_planner.plan import plan_route
 from taxi_planner.route.load import RouteInput
 from taxi_planner.solve import backends, problem, reach
 from taxi_planner.solve.backends import backend
+from taxi_planner.solve.problem import LimitRows
 
 # Table II's time-optimal setup T (power line, eq. 28) and the paper model with the exact
 # power limit (12), whose sequential loop poses the tangents of (12) from its second solve
 T_SETUP = table2_params().replace("planner", epsilon=1.0)
+# a straight 600 m with a hold-short stop of 30 s halfway (v = 0 there, eq. 30 plus the dwell)
+STOP = RouteInput(np.linspace(0.0, 600.0, 7), np.zeros(7), "stop",
+                  dwell=np.array([0.0, 0.0, 0.0, 30.0, 0.0, 0.0, 0.0]))
 T_EXACT = PAPER.replace("planner", epsilon=1.0, power_model="exact",
                        start_speed=5.0, end_speed=5.0)
 
@@ -43,10 +46,12 @@ def solve_all(call):
 def t_calls(reference_route):
     with pytest.MonkeyPatch.context() as patch:
         return {"reference T": recorded_solves(reference_route, T_SETUP, patch, 1)[0],
-                "first turn, tangents of (12)": recorded_solves(FIRST_TURN, T_EXACT, patch, 2)[1]}
+                "first turn, tangents of (12)": recorded_solves(FIRST_TURN, T_EXACT, patch, 2)[1],
+                "a hold-short stop": recorded_solves(STOP, T_SETUP, patch, 1)[0]}
 
 
-@pytest.mark.parametrize("case", ["reference T", "first turn, tangents of (12)"])
+@pytest.mark.parametrize("case", ["reference T", "first turn, tangents of (12)",
+                                  "a hold-short stop"])
 def test_same_optimum_as_the_reference(t_calls, case):
     call = t_calls[case]
     assert (call[1]["tangent_at"] is not None) == ("tangents" in case)
@@ -69,8 +74,10 @@ def test_same_optimum_as_the_reference(t_calls, case):
         for end in (each.b[:-1], each.b[1:]):
             force = effort.A[:, 2] * each.a + effort.B[:, 2] * end + effort.C[:, 2]
             assert np.abs(force).max() <= params.aircraft.nose_force_max * (1 + 1e-6)
+    dwell = 0.0 if grid.dwell is None else grid.dwell.sum()
     assert sol.travel_time == pytest.approx(
-        np.sum(2 * grid.ds / (np.sqrt(sol.b[:-1]) + np.sqrt(sol.b[1:]))), rel=1e-12)
+        np.sum(2 * grid.ds / (np.sqrt(sol.b[:-1]) + np.sqrt(sol.b[1:]))) + dwell, rel=1e-12)
+    assert np.all(sol.b[grid.stops] == 0.0) and (dwell > 0) == ("stop" in case)
 
 
 def test_infeasible_problem_has_the_same_status(monkeypatch):
@@ -131,6 +138,23 @@ def test_other_problems_are_refused(t_calls, change, reason):
         backends.solve(grid, effort, named, epsilon, heat, **kwargs)
 
 
+def test_flyability_limit_rows_are_refused(t_calls):
+    """A jerk or steering-rate limit brings rate rows (on the interval-time tangent), which
+    couple three nodes: reach refuses the call; without those limits the tangent alone is
+    not a row and reach solves it."""
+    args, kwargs = t_calls["reference T"]
+    grid, effort, params = args[:3]
+    n = grid.n_points
+    tangent = (np.ones(n - 1), np.zeros(n - 1), np.zeros(n - 1), np.ones(n))
+    rated = {**kwargs, "limits": LimitRows(dt_tangent=tangent)}
+    assert reach.solve(grid, effort, params, *args[3:], **rated).status == "optimal"
+    for section, key in (("planner", "jerk_max"), ("aircraft", "steering_rate_max")):
+        limited = params.replace(section, **{key: 0.5})
+        assert reach.solve(grid, effort, limited, *args[3:], **rated).status == "unsupported"
+        assert reach.why_unsupported(grid, effort, limited, *args[3:], **rated) == (
+            "flyability limit rows")
+
+
 def test_rows_not_monotone_in_speed_are_refused(t_calls):
     """An interval whose nose-gear row is not monotone in speed (here made so by hand) is
     not a lattice: the greatest profile need not exist, so reach declines."""
@@ -143,7 +167,8 @@ def test_rows_not_monotone_in_speed_are_refused(t_calls):
                                                             **kwargs)
 
 
-@pytest.mark.skipif(not HAVE_NUMBA, reason="numba is not installed: only the Python passes run")
+@pytest.mark.skipif(not hasattr(reach._passes, "py_func"),
+                    reason="numba is not installed (or disabled): only the Python passes run")
 def test_compiled_passes_are_the_python_ones(t_calls):
     args, kwargs = t_calls["reference T"]
     grid, effort, params = args[:3]
