@@ -4,10 +4,9 @@ With epsilon = 1 (time only), no heat budget (29), zero sideslip and none of the
 limits, every constraint of eq. (33) couples neighbouring nodes only. Per interval k, with
 a = (b_k+1 - b_k) / (2 ds) (eq. 18) and b_mid their mean, the efforts (eqs. 23-25 through
 the effort map) are affine in (b_k, b_k+1), and so are the torque bounds (11), the nose-gear
-bound (at both ends' b, conic.build), the power line (28) or the tangents of (12) at both
-ends: rows
-c_y b_k+1 + c_x b_k <= g. The speed limits (34), the boundary speeds and the hold-short stops
-bound each b_k.
+bound (at both ends' b, conic.build) and the power line (28) or the tangents of (12) at both
+ends: rows c_y b_k+1 + c_x b_k <= g. The speed limits (34), the boundary speeds and the
+hold-short stops bound each b_k.
 
 Where every row has c_y c_x <= 0, each interval's feasible set of (b_k, b_k+1) is closed under
 the elementwise max, so the whole feasible set has a greatest element. The travel time (30)
