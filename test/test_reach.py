@@ -22,13 +22,15 @@ from taxi_planner.solve.backends import backend
 from taxi_planner.solve.problem import LimitRows
 
 # Table II's time-optimal setup T (power line, eq. 28) and the paper model with the exact
-# power limit (12), whose sequential loop poses the tangents of (12) from its second solve
+# power limit (12), whose sequential loop poses the tangents of (12) from its second solve;
+# from and to 5 m/s: near standstill the tangents' slopes make a row not monotone in speed,
+# and reach declines (test_rows_not_monotone_in_speed_are_refused)
 T_SETUP = table2_params().replace("planner", epsilon=1.0)
+T_EXACT = PAPER.replace("planner", epsilon=1.0, power_model="exact",
+                       start_speed=5.0, end_speed=5.0)
 # a straight 600 m with a hold-short stop of 30 s halfway (v = 0 there, eq. 30 plus the dwell)
 STOP = RouteInput(np.linspace(0.0, 600.0, 7), np.zeros(7), "stop",
                   dwell=np.array([0.0, 0.0, 0.0, 30.0, 0.0, 0.0, 0.0]))
-T_EXACT = PAPER.replace("planner", epsilon=1.0, power_model="exact",
-                       start_speed=5.0, end_speed=5.0)
 
 
 def solve_all(call):
