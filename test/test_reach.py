@@ -24,7 +24,7 @@ from taxi_planner.solve.problem import LimitRows
 # Table II's time-optimal setup T (power line, eq. 28) and the paper model with the exact
 # power limit (12), whose sequential loop poses the tangents of (12) from its second solve;
 # from and to 5 m/s: near standstill the tangents' slopes make a row not monotone in speed,
-# and reach declines (test_rows_not_monotone_in_speed_are_refused)
+# and reach declines (test_auto_takes_clarabel_where_reach_declines)
 T_SETUP = table2_params().replace("planner", epsilon=1.0)
 T_EXACT = PAPER.replace("planner", epsilon=1.0, power_model="exact",
                        start_speed=5.0, end_speed=5.0)
@@ -121,6 +121,28 @@ def test_plans_through_auto_use_reach_where_it_applies(monkeypatch, reference_ro
     assert fast["travel_time_s"] == pytest.approx(conic["travel_time_s"], rel=1e-6)
     plan_route(reference_route, table2_params())
     assert used[1:] == [reach.UNSUPPORTED]
+
+
+def test_auto_takes_clarabel_where_reach_declines(monkeypatch):
+    """The exact power limit's tangents at the paper's 0.1 m/s boundary speeds are steep
+    enough to make a torque row not monotone in speed: reach declines those solves, auto
+    solves them with Clarabel, and the plan is verified (plan_route raises otherwise)."""
+    said = []
+    real = reach.solve
+
+    def spy(*args, **kwargs):
+        sol = real(*args, **kwargs)
+        said.append((sol.status, reach.why_unsupported(*args, **kwargs)))
+        return sol
+
+    monkeypatch.setattr(reach, "solve", spy)
+    params = PAPER.replace("planner", epsilon=1.0, power_model="exact")
+    assert params.planner.start_speed == params.planner.end_speed == 0.1
+    plan = plan_route(FIRST_TURN, params)
+    assert said[0] == ("optimal", None)  # the first solve has no tangents yet
+    declined = [why for status, why in said if status == reach.UNSUPPORTED]
+    assert declined and all("not monotone in speed" in why for why in declined)
+    assert plan.summary["solver"] == "clarabel"
 
 
 @pytest.mark.parametrize("change, reason", [
