@@ -11,7 +11,7 @@ a user gets) and every back end in `taxi_planner.solve.backends.BACKENDS` (or th
 reach only where it applies, setup T), medians of --repeats.
 
 Run: `make bench`, or `.venv/bin/python benchmarks/bench_plan.py [--repeats 5]
-[--backends clarabel,ipm] [--json out.json]`.
+[--default-repeats 5] [--sizes 0.3,1,3,10] [--backends clarabel,ipm] [--json out.json]`.
 """
 
 from __future__ import annotations
@@ -97,13 +97,13 @@ def cold_start(backends: list[str]) -> dict[str, float]:
     return out
 
 
-def paper_model(backends: list[str], repeats: int) -> list[dict]:
+def paper_model(backends: list[str], repeats: int, sizes: list[float]) -> list[dict]:
     print("\npaper model (zero sideslip, power line), end to end, median of "
           f"{repeats}; toppra on the same grid")
     print(f"{'size':>5} {'points':>7} {'setup':>5} {'solver':>9} {'median ms':>10} "
           f"{'solve ms':>9} {'us/point':>9} {'toppra ms':>10} {'vs toppra':>9}")
     rows = []
-    for factor in (0.3, 1, 3, 10):
+    for factor in sizes:
         x, y = route_of_size(factor).points()
         route = RouteInput(x, y, f"x{factor}")
         scale = route_of_size(factor).length / ReferenceRoute().length
@@ -163,23 +163,34 @@ def targets(paper: list[dict], default: list[dict], backends: list[str]) -> None
     print("\nissue 9 targets")
     for solver in backends:
         ref = [r for r in paper if r["solver"] == solver and r["size"] == 1]
-        t = next(r for r in ref if r["setup"] == "T")
-        slowest = max(ref, key=lambda r: r["median_ms"])
         per_point = {r["size"]: r["us_per_point"] for r in paper
                      if r["solver"] == solver and r["setup"] == "T"}
         ours = [r["median_ms"] for r in default if r["solver"] == solver and "failed" not in r]
-        model = (f"default model worst route median {max(ours):.0f} ms, median over routes "
-                 f"{statistics.median(ours):.0f} ms (target 250, goal 100); " if ours else "")
-        print(f"{solver:>9}: T at {t['points']} points {t['median_ms']:.0f} ms = "
-              f"{t['toppra_ratio']:.2f}x toppra (target <= 1, goal 1/3); slowest setup "
-              f"{slowest['setup']} {slowest['median_ms']:.0f} ms (target 100); {model}"
-              f"us/point at 10x / 1x {per_point[10] / per_point[1]:.2f} (target <= 1.3)")
+        out = []
+        if ref:  # the 1x route was run
+            t = next(r for r in ref if r["setup"] == "T")
+            slowest = max(ref, key=lambda r: r["median_ms"])
+            out += [f"T at {t['points']} points {t['median_ms']:.0f} ms = "
+                    f"{t['toppra_ratio']:.2f}x toppra (target <= 1, goal 1/3)",
+                    f"slowest setup {slowest['setup']} {slowest['median_ms']:.0f} ms "
+                    "(target 100)"]
+        if ours:
+            out.append(f"default model worst route median {max(ours):.0f} ms, median over "
+                       f"routes {statistics.median(ours):.0f} ms (target 250, goal 100)")
+        if 1 in per_point and 10 in per_point:
+            out.append(f"us/point at 10x / 1x {per_point[10] / per_point[1]:.2f} "
+                       "(target <= 1.3)")
+        print(f"{solver:>9}: " + ("; ".join(out) or "no target's rows in this run (1x, 10x "
+                                                   "or the default model)"))
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5, help="paper model")
-    parser.add_argument("--default-repeats", type=int, default=5, help="default model")
+    parser.add_argument("--default-repeats", type=int, default=5,
+                        help="default model (0: leave it out)")
+    parser.add_argument("--sizes", default="0.3,1,3,10",
+                        help="paper model: route sizes, as factors of the reference route")
     parser.add_argument("--backends", default=",".join(["auto", *BACKENDS]),
                         help=f"comma-separated, of auto, {', '.join(BACKENDS)} (reach: setup T "
                              "only)")
@@ -188,8 +199,9 @@ def main() -> None:
     backends = args.backends.split(",")
     print(f"machine: {machine()}, load average {os.getloadavg()[0]:.1f} at the start")
     cold = cold_start(backends)
-    paper = paper_model(backends, args.repeats)
-    default = default_model(backends, args.default_repeats)
+    sizes = [float(f) for f in args.sizes.split(",")]
+    paper = paper_model(backends, args.repeats, [int(f) if f.is_integer() else f for f in sizes])
+    default = default_model(backends, args.default_repeats) if args.default_repeats else []
     targets(paper, default, backends)
     print(f"load average {os.getloadavg()[0]:.1f} at the end")
     if args.json:
