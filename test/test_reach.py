@@ -8,6 +8,9 @@ Clarabel's optimum too), and every other call must be refused, never answered wr
 
 from __future__ import annotations
 
+import dataclasses
+import time
+
 import numpy as np
 import pytest
 from conftest import PAPER
@@ -15,6 +18,7 @@ from test_backends import FIRST_TURN, TIGHT, recorded_solves, solver_objective
 
 from taxi_planner.apps.table2 import table2_params
 from taxi_planner.errors import InputError
+from taxi_planner.model.vehicle import EffortMap, wheel_speed_factors
 from taxi_planner.plan import plan_route
 from taxi_planner.route.load import RouteInput
 from taxi_planner.solve import backends, problem, reach
@@ -80,6 +84,98 @@ def test_same_optimum_as_the_reference(t_calls, case):
     assert sol.travel_time == pytest.approx(
         np.sum(2 * grid.ds / (np.sqrt(sol.b[:-1]) + np.sqrt(sol.b[1:]))) + dwell, rel=1e-12)
     assert np.all(sol.b[grid.stops] == 0.0) and (dwell > 0) == ("stop" in case)
+    # no fuel term (eps = 1) and no heat budget: the reference's values for those
+    assert sol.drive_fuel == ref.drive_fuel == 0.0
+    assert np.isnan(sol.heat).all() and np.isnan(ref.heat).all() and len(sol.heat) == 2
+
+
+def short_call(monkeypatch, speed_limit, speed):
+    """The recorded first solve on a straight 30 m (4 nodes) at one speed limit, from and to
+    `speed`."""
+    params = T_SETUP.replace("planner", start_speed=speed, end_speed=speed,
+                             speed_limit_straight=speed_limit)
+    short = RouteInput(np.linspace(0.0, 30.0, 4), np.zeros(4), "short")
+    return recorded_solves(short, params, monkeypatch, 1)[0]
+
+
+def test_a_slow_route_has_its_closed_form_time(monkeypatch):
+    """At 0.4 m/s throughout (limit, start and end speed), 30 m take 75 s: every interval's
+    v_k + v_k+1 = 0.8 m/s is small but not at rest, and the plan is optimal."""
+    args, kwargs = short_call(monkeypatch, 0.4, 0.4)
+    sol = reach.solve(*args, **kwargs)
+    assert sol.status == "optimal"
+    assert sol.travel_time == pytest.approx(75.0, rel=1e-9)
+    np.testing.assert_allclose(sol.b, 0.16, rtol=1e-9)
+
+
+def test_neighbouring_stops_are_infeasible(t_calls):
+    """Two hold-short stops on neighbouring nodes leave an interval at rest: no finite time
+    (eq. 30), so reach says infeasible even though its passes find the profile."""
+    args, kwargs = t_calls["a hold-short stop"]
+    grid = args[0]
+    k = int(grid.stops[0])
+    dwell = grid.dwell.copy()
+    dwell[k + 1] = 10.0
+    together = dataclasses.replace(grid, dwell=dwell)
+    assert reach.solve(together, *args[1:], **kwargs).status == "infeasible"
+
+
+def test_reported_times_are_the_calls_own(t_calls):
+    """setup_time and solve_time are durations within the call: each non-negative, together
+    no longer than the call's wall time."""
+    args, kwargs = t_calls["a hold-short stop"]
+    t0 = time.perf_counter()
+    sol = reach.solve(*args, **kwargs)
+    wall = time.perf_counter() - t0
+    assert sol.status == "optimal"
+    assert 0.0 <= sol.setup_time and 0.0 <= sol.solve_time
+    assert sol.setup_time + sol.solve_time <= wall
+
+
+@pytest.mark.parametrize("tangents", [False, True], ids=["power line", "tangents of (12)"])
+def test_rows_are_the_bounds_of_each_interval(t_calls, tangents):
+    """At random (x_k, x_k+1) on every interval, the 16 rows c_y x_k+1 + c_x x_k - g are
+    exactly the 16 bounds of that interval, computed here from the efforts: +-T_l, +-T_r
+    (at b_mid) within 1 (eq. 11), +-F_yf at b_k and at b_k+1 within 1, and +-T_l, +-T_r
+    within the power cap at b_k and at b_k+1 (eq. 28, or the tangents of (12): T_max at the
+    hold-short stop). On the stop route, with a nose force made to depend on a (the
+    model's does not), so that every coefficient of the rows is in play."""
+    args, _ = t_calls["a hold-short stop"]
+    grid, effort, params = args[:3]
+    ac, mo = params.aircraft, params.motor
+    A = effort.A.copy()
+    A[:, 2] = 0.5 * ac.nose_force_max / mo.torque_max * effort.A[:, 0]
+    bent = EffortMap(A, effort.B, effort.C)
+    b_ref = float(grid.speed_limit.max()) ** 2
+    tangent_at = 0.5 * grid.speed_limit**2 if tangents else None
+    cy, cx, g = reach.rows(grid, bent, params, tangent_at, b_ref)
+    assert cy.shape == cx.shape == g.shape == (grid.n_points - 1, 16)
+    xk, xk1 = np.random.default_rng(0).uniform(0.0, 1.0, (2, grid.n_points - 1))
+    have = cy * xk1[:, None] + cx * xk[:, None] - g
+    bk, bk1 = b_ref * xk, b_ref * xk1
+    a = (bk1 - bk) / (2 * grid.ds)
+    torque = (A[:, :2] * a[:, None] + effort.B[:, :2] * ((bk + bk1) / 2)[:, None]
+              + effort.C[:, :2]) / mo.torque_max
+    want = [torque - 1, -torque - 1]
+    for b in (bk, bk1):
+        nose = (A[:, 2] * a + effort.B[:, 2] * b + effort.C[:, 2]) / ac.nose_force_max
+        want += [nose[:, None] - 1, -nose[:, None] - 1]
+    for end, b in ((0, bk), (1, bk1)):
+        if tangents:
+            caps = []
+            for factor in wheel_speed_factors(grid.curvature, ac):
+                top, k = problem.power_tangent(tangent_at, factor, params, grid.stops)
+                node = np.arange(end, grid.n_points - 1 + end)
+                caps.append(top[node] - k[node] * (b - tangent_at[node]))
+            cap = np.column_stack(caps) / mo.torque_max
+        else:
+            cap = ((mo.torque_max - mo.power_slope * (b - mo.power_knee)) / mo.torque_max
+                   )[:, None] * np.ones((1, 2))
+        want += [torque - cap, -torque - cap]
+    want = np.concatenate(want, axis=1)
+    np.testing.assert_allclose(np.sort(have, axis=1), np.sort(want, axis=1), rtol=0, atol=1e-9)
+    if tangents:  # the stop's cap is T_max, no slope: no nan from its zero slope either
+        assert np.all(np.isfinite(cy)) and np.all(np.isfinite(cx))
 
 
 def test_infeasible_problem_has_the_same_status(monkeypatch):
@@ -99,6 +195,18 @@ def test_a_boundary_speed_above_its_speed_limit_is_infeasible(t_calls):
     args, kwargs = t_calls["reference T"]
     grid, effort, params = args[:3]
     fast = params.replace("planner", start_speed=float(grid.speed_limit[0]) + 0.5)
+    assert reach.solve(grid, effort, fast, *args[3:], **kwargs).status == "infeasible"
+    assert backend("clarabel")(grid, effort, fast, *args[3:], **kwargs).status == "infeasible"
+
+
+def test_a_start_above_its_limit_is_infeasible_where_the_rest_is_not(monkeypatch):
+    """The same on a straight 30 m at 12 m/s from start to end (limit 15 m/s): only the start
+    node's controllable set is empty; every other node's is bounded away from rest, so no
+    interval at rest can give the infeasibility away instead."""
+    args, kwargs = short_call(monkeypatch, 15.0, 12.0)
+    grid, effort, params = args[:3]
+    assert reach.solve(*args, **kwargs).status == "optimal"
+    fast = params.replace("planner", start_speed=15.5)
     assert reach.solve(grid, effort, fast, *args[3:], **kwargs).status == "infeasible"
     assert backend("clarabel")(grid, effort, fast, *args[3:], **kwargs).status == "infeasible"
 
@@ -179,16 +287,110 @@ def test_flyability_limit_rows_are_refused(t_calls):
             "flyability limit rows")
 
 
+def _stop_call_with(t_calls, change):
+    """The stop route's call with one more feature that reach does not solve."""
+    args, kwargs = t_calls["a hold-short stop"]
+    grid, effort, params = args[:3]
+    n = grid.n_points
+    if change == "steering":
+        kwargs = {**kwargs, "limits": LimitRows(steering=tuple(np.zeros(n - 1) for _ in range(7)))}
+        params = params.replace("aircraft", steering_angle_max=0.5)
+    elif change == "reversal":
+        steps = (np.array([3]), np.array([1.0]))
+        kwargs = {**kwargs, "limits": LimitRows(reversal=(steps, (np.zeros(0, int),
+                                                                  np.zeros(0))))}
+    elif change == "elastic":
+        kwargs = {**kwargs, "elastic": 1.0}
+    elif change == "sideslip":
+        effort = EffortMap(effort.A, effort.B, effort.C, D_beta=np.zeros_like(effort.A),
+                           D_dbeta=np.zeros_like(effort.A))
+    elif change == "deadline":
+        due = np.full(n, np.nan)
+        due[-1] = 1e3
+        grid = dataclasses.replace(grid, deadline=due)
+    return (grid, effort, params, *args[3:]), kwargs
+
+
+@pytest.mark.parametrize("change, reason", [
+    ("steering", "flyability limit rows"),
+    ("reversal", "flyability limit rows"),
+    ("elastic", "elastic bounds"),
+    ("sideslip", "free sideslip"),
+    ("deadline", "required arrival times"),
+])
+def test_other_rows_are_refused(t_calls, change, reason):
+    """Steering-angle rows (with a steering-angle bound), reversal rows, elastic bounds, a
+    free sideslip and deadlines each make conic.build add rows that reach does not have:
+    it answers 'unsupported' and says why."""
+    args, kwargs = _stop_call_with(t_calls, change)
+    assert reach.solve(*args, **kwargs).status == "unsupported"
+    assert reason in reach.why_unsupported(*args, **kwargs)
+
+
+def test_limit_rows_that_add_no_rows_are_solved(t_calls):
+    """Steering rows without a steering-angle bound, and reversal rows with no steps, add
+    no row to conic.build's problem (conic.build): reach solves those calls, with the plain
+    call's optimum."""
+    args, kwargs = t_calls["a hold-short stop"]
+    n = args[0].n_points
+    plain = reach.solve(*args, **kwargs)
+    empty = (np.zeros(0, int), np.zeros(0))
+    for limits in (LimitRows(steering=tuple(np.zeros(n - 1) for _ in range(7))),
+                   LimitRows(reversal=(empty, empty))):
+        assert args[2].aircraft.steering_angle_max is None
+        assert reach.why_unsupported(*args, **{**kwargs, "limits": limits}) is None
+        sol = reach.solve(*args, **{**kwargs, "limits": limits})
+        assert sol.status == plain.status == "optimal"
+        np.testing.assert_array_equal(sol.b, plain.b)
+
+
+def test_the_lattice_check_judges_the_calls_own_power_caps(t_calls):
+    """The tangents of (12) are steeper than the power line (28) at low speed. An interval
+    whose torque's acceleration term (A / 2 ds - B / 2) lies between the two slopes is a
+    lattice under the line but not under the tangents (the cap row at b_k then rises with
+    both b_k and b_k+1): why_unsupported must judge the tangents the call has, as solve."""
+    args, kwargs = t_calls["first turn, tangents of (12)"]
+    grid, effort, params = args[:3]
+    tangent_at = kwargs["tangent_at"]
+    slopes = np.column_stack([problem.power_tangent(tangent_at, factor, params)[1]
+                              for factor in wheel_speed_factors(grid.curvature, params.aircraft)])
+    j = int(np.argmax(slopes[:-1].min(axis=1)))
+    assert slopes[j].min() > 2 * params.motor.power_slope
+    A = effort.A.copy()
+    middle = (slopes[j] + params.motor.power_slope) / 2
+    A[j, :2] = 2 * grid.ds[j] * (effort.B[j, :2] / 2 + middle)
+    bent = EffortMap(A, effort.B, effort.C)
+    b_ref = float(grid.speed_limit.max()) ** 2
+    line = reach.rows(grid, bent, params, None, b_ref)
+    assert reach._not_lattice(grid, line[0], line[1]) is None  # the line alone would pass
+    assert reach.solve(grid, bent, *args[2:], **kwargs).status == "unsupported"
+    assert "not monotone in speed" in reach.why_unsupported(grid, bent, *args[2:], **kwargs)
+
+
 def test_rows_not_monotone_in_speed_are_refused(t_calls):
     """An interval whose nose-gear row is not monotone in speed (here made so by hand) is
-    not a lattice: the greatest profile need not exist, so reach declines."""
+    not a lattice: the greatest profile need not exist, so reach declines, and says where
+    (that interval's s, one interval); also where the row is only barely not monotone."""
     args, kwargs = t_calls["reference T"]
     grid, effort, params = args[:3]
     bent = type(effort)(effort.A.copy(), effort.B.copy(), effort.C)
     bent.A[10, 2], bent.B[10, 2] = 1e5, -1e5  # F_yf rises with a, falls with b
     assert reach.solve(grid, bent, params, *args[3:], **kwargs).status == "unsupported"
-    assert "not monotone in speed" in reach.why_unsupported(grid, bent, params, *args[3:],
-                                                            **kwargs)
+    why = reach.why_unsupported(grid, bent, params, *args[3:], **kwargs)
+    assert f"an effort row at s = {grid.s[10]:.1f} m is not monotone in speed" in why
+    assert "(1 intervals)" in why
+    # barely so: the nose-gear row at b_k rises with x_k and x_k+1 by 0.1 and 0.01 of its
+    # bound (c_y c_x = 0.001 > 0), on interval 20
+    slight = type(effort)(effort.A.copy(), effort.B.copy(), effort.C)
+    b_ref = float(grid.speed_limit.max()) ** 2
+    force = params.aircraft.nose_force_max
+    slight.A[20, 2] = 0.01 * 2 * grid.ds[20] * force / b_ref
+    slight.B[20, 2] = 0.11 * force / b_ref
+    cy, cx, _ = reach.rows(grid, slight, params, kwargs["tangent_at"], b_ref)
+    assert 0.0 < (cy * cx)[20].max() < 1.0
+    assert reach.solve(grid, slight, params, *args[3:], **kwargs).status == "unsupported"
+    assert f"s = {grid.s[20]:.1f} m" in reach.why_unsupported(grid, slight, params, *args[3:],
+                                                              **kwargs)
 
 
 @pytest.mark.skipif(not hasattr(reach._passes, "py_func"),
