@@ -378,7 +378,7 @@ def test_rows_not_monotone_in_speed_are_refused(t_calls):
     assert reach.solve(grid, bent, params, *args[3:], **kwargs).status == "unsupported"
     why = reach.why_unsupported(grid, bent, params, *args[3:], **kwargs)
     assert f"an effort row at s = {grid.s[10]:.1f} m is not monotone in speed" in why
-    assert "(1 intervals)" in why
+    assert f"(1 of {grid.n_points - 1} intervals)" in why
     # barely so: the nose-gear row at b_k rises with x_k and x_k+1 by 0.1 and 0.01 of its
     # bound (c_y c_x = 0.001 > 0), on interval 20
     slight = type(effort)(effort.A.copy(), effort.B.copy(), effort.C)

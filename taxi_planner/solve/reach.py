@@ -111,7 +111,7 @@ def _not_lattice(grid: Grid, cy: np.ndarray, cx: np.ndarray) -> str | None:
     if not bad.size:
         return None
     return (f"an effort row at s = {grid.s[bad[0]]:.1f} m is not monotone in speed "
-            f"({bad.size} intervals)")
+            f"({bad.size} of {cy.shape[0]} intervals)")
 
 
 def why_unsupported(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
