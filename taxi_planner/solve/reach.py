@@ -33,7 +33,7 @@ import time
 import numpy as np
 
 from ..compiled import compiled
-from ..model.vehicle import EffortMap, wheel_speed_factors
+from ..model.vehicle import EffortMap, interval_times, wheel_speed_factors
 from ..params import Params
 from ..route.geometry import Grid
 from ..route.operators import midpoints
@@ -95,7 +95,7 @@ def rows(grid: Grid, effort: EffortMap, params: Params, tangent_at: np.ndarray |
         slope = np.column_stack([k * b_ref / mo.torque_max for _, k in tangents])
     for end in (0, 1):  # the cap at b_k (end 0) and at b_k+1 (end 1)
         h, top = slope[end:grid.n_points - 1 + end], cap0[end:grid.n_points - 1 + end]
-        hy, hx = (h, 0 * h) if end else (0 * h, h)
+        hy, hx = (h, np.zeros_like(h)) if end else (np.zeros_like(h), h)
         cy += [p[:, :2] + hy, -p[:, :2] + hy]
         cx += [q[:, :2] + hx, -q[:, :2] + hx]
         g += [top - c[:, :2], top + c[:, :2]]
@@ -205,7 +205,7 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
         return failed("infeasible", n, t2 - t1, t1 - t0)
     a = np.diff(b) / (2 * grid.ds)  # eq. (18)
     e = effort.efforts(a, midpoints(b))
-    time_s = float(np.sum(2 * grid.ds / (root[:-1] + root[1:])))  # eq. (30)
+    time_s = float(np.sum(interval_times(grid.s, root)))  # eq. (30)
     if grid.dwell is not None:
         time_s += float(grid.dwell.sum())
     return Solution(status="optimal", objective=time_s, b=b, a=a, torque_l=e[:, 0],
