@@ -14,6 +14,7 @@ from taxi_planner.route.smoothing import (
     CLOTHOID_SHARE,
     DEVIATION_MARGIN,
     UnitFillet,
+    _largest_within,
     distance_to_polyline,
     smooth_polyline,
 )
@@ -64,6 +65,57 @@ def test_short_legs_set_the_radius():
 def test_too_sharp_for_the_minimum_radius_is_an_error():
     with pytest.raises(InputError, match=r"pose 1 turns 90 deg.*planner.min_turn_radius"):
         smooth_polyline([0, 200, 200], [0, 0, 200], min_radius=30.0, max_deviation=5.0)
+
+
+def _counted(fn):
+    probes = []
+
+    def dev(r):
+        probes.append((r, fn(r)))
+        return fn(r)
+    return dev, probes
+
+
+KINK_EDGE = 60.0 + (-0.02 + np.sqrt(0.02**2 + 2 * (4.975 - 1.2))) / 1.0  # 0.5 x^2 + 0.02 x
+
+
+@pytest.mark.parametrize("name, fn, edge, few", [
+    ("linear (a corner against its legs)", lambda r: 0.0418 * r, 4.975 / 0.0418, 4),
+    ("power law", lambda r: 1e-3 * r**1.7, (4.975 / 1e-3) ** (1 / 1.7), 6),
+    ("a kink where the window ends", lambda r: 0.02 * r + 0.5 * max(r - 60.0, 0.0) ** 2,
+     KINK_EDGE, 12),
+    ("a step", lambda r: 0.01 * r + (4.0 if r > 150.0 else 0.0), 150.0, 24),
+])
+def test_largest_within_brackets_the_edge(name, fn, edge, few):
+    """The contract of the radius search: the R returned is within the budget, a probed R
+    within 1e-3 above it is not, so it is within 1e-3 below the true edge; and a corner
+    against its straight legs takes a handful of evaluations (the bisection it replaces
+    took about 35)."""
+    budget, hi = 4.975, 1e5
+    dev, probes = _counted(fn)
+    r = _largest_within(dev, budget, hi, fn(hi))
+    assert fn(r) <= budget
+    assert edge * (1 - 1e-3) <= r <= edge, name
+    above = [q for q, d in probes if d > budget and r < q <= r * (1 + 1e-3)]
+    assert above, name
+    assert len(probes) <= few, (name, len(probes))
+
+
+def test_largest_within_returns_zero_when_nothing_fits():
+    """A merged corner whose virtual vertex lies off the route: no R down to 1 mm fits."""
+    dev, probes = _counted(lambda r: 10.0 + r)
+    assert _largest_within(dev, 4.975, 1e5, 10.0 + 1e5) == 0.0
+    assert min(q for q, _ in probes) == pytest.approx(1e-3)
+    assert len(probes) <= 6
+
+
+def test_largest_within_takes_the_first_edge_found_from_above_the_probes():
+    """Not monotone (a merged corner: too far at small R, hugging the route in between):
+    the search keeps to the bracket of its first probe within, so the answer is an edge
+    of the feasible range, its upper one here."""
+    fn = lambda r: 0.0 if 5.0 <= r <= 80.0 else 50.0  # noqa: E731
+    r = _largest_within(fn, 4.975, 1e5, fn(1e5))
+    assert r == pytest.approx(80.0, rel=1e-3) and r <= 80.0
 
 
 polylines = st.lists(st.tuples(st.floats(20, 200), st.floats(-2.0, 2.0)), min_size=1,

@@ -108,7 +108,9 @@ class UnitFillet:
         """World samples (x, y, kappa, heading) of this fillet at radius R for the corner."""
         unit_step = abs(self.x[1] - self.x[0]) if self.x.size > 1 else UNIT_STEP
         stride = max(int(step / (radius * max(unit_step, 1e-12))), 1)
-        idx = np.unique(np.concatenate([np.arange(0, self.x.size, stride), [self.x.size - 1]]))
+        idx = np.arange(0, self.x.size, stride)
+        if idx[-1] != self.x.size - 1:
+            idx = np.append(idx, self.x.size - 1)
         c, s = corner.d_in
         start = corner.point - radius * self.tangent * corner.d_in
         px, py = radius * self.x[idx], radius * self.y[idx]
@@ -187,7 +189,7 @@ def _deviation_radius(corner: Corner, unit: UnitFillet, vx, vy, budget: float,
                       distance: PolylineDistance) -> float:
     """The largest R whose fillet stays within `budget` (m) of the original polyline near
     the corner (`distance`, to its stretch from two vertices before the corner to two after),
-    by bisection.
+    by _largest_within.
 
     A merged corner's fillet may start beyond its first vertex, on the extension of the
     incoming line (and end before its last): those straight stretches count too.
@@ -205,14 +207,75 @@ def _deviation_radius(corner: Corner, unit: UnitFillet, vx, vy, budget: float,
             x, y = np.concatenate([x, ext[:, 0]]), np.concatenate([y, ext[:, 1]])
         return distance(x, y).max()
 
-    if dev(MAX_RADIUS) <= budget:
+    top = dev(MAX_RADIUS)
+    if top <= budget:
         return MAX_RADIUS
-    lo, hi = 0.0, MAX_RADIUS
-    for _ in range(60):
-        mid = np.sqrt(max(lo, 1e-3) * hi)
-        lo, hi = (mid, hi) if dev(mid) <= budget else (lo, mid)
-        if hi - lo < 1e-3 * hi:
-            break
+    return _largest_within(dev, budget, MAX_RADIUS, top)
+
+
+def _largest_within(dev, budget: float, hi: float, dev_hi: float, rel: float = 1e-3,
+                    floor: float = 1e-3, max_evaluations: int = 60) -> float:
+    """R in [floor, hi] at the edge of dev(R) <= budget, to rel: lo with dev(lo) <= budget
+    and a probed R above it, within rel, with dev(R) > budget; or 0 if no probe down to
+    floor is within. dev(hi) = dev_hi > budget.
+
+    The probes start as a geometric bisection of [floor, hi] does (the one this replaces)
+    and go on that way until a first R within the budget is found; below 100 floor, floor
+    itself is probed next. From then on the bracket [lo, hi] is narrowed by regula falsi
+    (Illinois) on log dev - log budget against log R: a fillet is its unit shape scaled by
+    R, so where the nearest input is its corner's straight legs dev grows as a power of R
+    (R itself against the legs alone), and that line's root is exact. Once a root is
+    predicted within a few rel of the bracket's ends, it is probed just either side, which
+    closes the bracket; a bracket that two steps do not halve (in log R) is bisected.
+    """
+    lo, dev_lo, evaluations = 0.0, None, 0
+
+    def probe(r: float) -> bool:
+        """True if r is within the budget."""
+        nonlocal lo, dev_lo, hi, dev_hi, evaluations
+        d = dev(r)
+        evaluations += 1
+        if d <= budget:
+            lo, dev_lo = r, d
+            return True
+        hi, dev_hi = r, d
+        return False
+
+    while dev_lo is None and evaluations < max_evaluations:  # bisect down towards floor
+        if hi <= floor * (1 + rel) or (hi < 100 * floor and not probe(floor)):
+            return 0.0
+        if dev_lo is None:
+            probe(np.sqrt(floor * hi))
+    tiny = 1e-12 * budget
+
+    def value(d: float) -> float:  # the function whose root is sought, of log R
+        return np.log(max(d, tiny) / budget)
+
+    f_lo, f_hi = value(dev_lo), value(dev_hi)
+    last, stalled, width = 0, 0, np.log(hi / lo)
+    while hi - lo >= rel * hi and evaluations < max_evaluations:
+        u_lo, u_hi = np.log(lo), np.log(hi)
+        r = np.exp((u_lo * f_hi - u_hi * f_lo) / (f_hi - f_lo))
+        if min(r - lo, hi - r) < 2 * rel * r:  # close to an end: probe either side of it
+            r = min(max(r, lo * (1 + 0.6 * rel)), hi * (1 - 0.6 * rel))
+            probes = (r * (1 - 0.4 * rel), r * (1 + 0.4 * rel))
+        else:
+            probes = (r,)
+        for q in probes:
+            if not lo < q < hi:
+                continue
+            if probe(q):  # Illinois: an end kept twice in a row has its value halved
+                f_lo, f_hi, last = value(dev_lo), (0.5 * f_hi if last == 1 else f_hi), 1
+            else:
+                f_lo, f_hi, last = (0.5 * f_lo if last == -1 else f_lo), value(dev_hi), -1
+        if np.log(hi / lo) <= 0.5 * width:
+            stalled, width = 0, np.log(hi / lo)
+        else:
+            stalled += 1
+        if stalled == 2 and hi - lo >= rel * hi:  # not halved in two steps: bisect
+            probe(np.sqrt(lo * hi))
+            f_lo, f_hi = value(dev_lo), value(dev_hi)
+            last, stalled, width = 0, 0, np.log(hi / lo)
     return lo
 
 
