@@ -44,7 +44,7 @@ SEQ_TOL = 1e-4  # relative objective change that ends the sequential iteration
 RESIDUAL_TOL = {"paper": 1e-6, "sideslip": 1e-4}  # of m g: eqs. (23)-(25), exact model
 SEQ_MAX_ITER = 40
 RELAX_AFTER = 4  # from this iteration on, the linearisation point is under-relaxed
-RELAXATION = 0.5
+RELAXATION = 0.5  # the smallest relaxation factor (plan._aitken)
 THERMAL_MARGIN = 0.1  # of the rise over ambient: the temperature rows enter this close
 STALL_AFTER = 8  # a converged iterate that still needs limit slack from here on is infeasible
 ELASTIC_WEIGHT = 100.0  # per unit of bound violation, in the scaled objective (about 1)
@@ -321,6 +321,7 @@ def solve_sequential(grid: Grid, params: Params, start_acceleration: float | Non
     slip = lin  # the sideslip the effort map is linearised at (lin) and of the solution
     trust = BETA_TRUST
     settled = False
+    w, last_step = 1.0, None
     info = {"iterations": 1, "objective_change": 0.0, "sideslip_change_rad": 0.0}
     for iteration in range(1, SEQ_MAX_ITER + 1):
         b_mid = midpoints(b_lin)
@@ -374,15 +375,43 @@ def solve_sequential(grid: Grid, params: Params, start_acceleration: float | Non
         b_hat = np.maximum(sol.b, 1e-6)
         b_hat[rest_nodes(grid, params.planner)] = 0.0
         force_hat = sol.nose_force
-        # next linearisation point: under-relaxed, which damps two-cycles and keeps the
-        # fixed points (where solution and point agree)
-        w = 1.0 if iteration < RELAX_AFTER else RELAXATION
+        # next linearisation point: under-relaxed from RELAX_AFTER on, which damps two-cycles
+        # and keeps the fixed points (where solution and point agree); the factor by
+        # Aitken's rule on the sideslip's steps (on b and a without the sideslip model)
+        step = _lin_step(sol, b_lin, a_hat, beta_lin if sideslip else None, grid)
+        w = 1.0 if iteration < RELAX_AFTER else _aitken(w, step, last_step)
+        last_step = step
         a_hat, b_lin = w * sol.a + (1 - w) * a_hat, w * sol.b + (1 - w) * b_lin
         if sideslip:
             beta_lin = w * sol.beta + (1 - w) * beta_lin
             lin = slip if w == 1.0 else interval_sideslip(grid.s, beta_lin)
     return (dataclasses.replace(sol, solve_time=solve_time, setup_time=build_time), slip, effort,
             {**info, "settled": settled or not sequential, "reversal_rows": reversal})
+
+
+def _lin_step(sol, b_lin, a_hat, beta_lin, grid: Grid) -> np.ndarray:
+    """The step from the linearisation point to the solution that the relaxation factor is
+    judged on: the sideslip's (by BETA_TRUST), which the consistency residual of eqs.
+    (23)-(25) follows; without the sideslip model b's (by the largest speed limit squared)
+    and a's (m/s^2). (The speeds' steps also carry the fuel-optimal plan's near-ties of
+    bang-bang accelerations, which say nothing of the fixed point's contraction.)"""
+    if beta_lin is not None:
+        return (sol.beta - beta_lin) / BETA_TRUST
+    return np.concatenate([(sol.b - b_lin) / float(np.max(grid.speed_limit)) ** 2, sol.a - a_hat])
+
+
+def _aitken(w: float, step: np.ndarray, last: np.ndarray | None) -> float:
+    """The next relaxation factor by Aitken's rule, w_k = -w_k-1 r_k-1 . (r_k - r_k-1) /
+    |r_k - r_k-1|^2 on the steps r (the dynamic relaxation of partitioned fixed-point
+    iterations): about 1 where the map converges by itself and about 1/2 on a two-cycle.
+    Kept within [RELAXATION, 1]."""
+    if last is None:
+        return RELAXATION
+    change = step - last
+    denom = float(change @ change)
+    if denom <= 0.0:
+        return RELAXATION
+    return float(np.clip(-w * float(last @ change) / denom, RELAXATION, 1.0))
 
 
 def _add_reversal_rows(rows: tuple[set, set], sol, params: Params) -> bool:

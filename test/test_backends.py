@@ -159,10 +159,10 @@ def test_first_and_later_solves_of_the_sequential_loop(loop_calls):
             assert np.abs(sol.b - ref.b).max() < 1e-3 * ref.b.max()
 
 
-@pytest.mark.xfail(reason="known: ipm sometimes stops at its 200-iteration limit on these "
-                          "solves at the comparison's 1e-8 feasibility (no row equilibration "
-                          "yet; README, Interior-point back end)")
 def test_ipm_on_the_sequential_loop_solves(loop_calls):
+    """Once an xfail: the power tangents at near-zero speeds had slopes of 1e10, and ipm
+    stopped at its iteration limit at these 1e-8 tolerances (problem.power_tangent now
+    takes them at the power knee)."""
     for call in (loop_calls[0], loop_calls[-1]):
         same_optimum(call, others=["ipm"])
 

@@ -283,3 +283,33 @@ def test_steering_angle_bound_binds():
     angle = np.abs(bounded.steering_angle).max()
     assert 0.97 * peak * (1 - 1e-3) <= angle <= 0.97 * peak * (1 + 1e-6)
     assert bounded.summary["travel_time_s"] > free.summary["travel_time_s"]
+
+
+def test_power_tangent_is_conservative_and_exact_above_the_knee():
+    """problem.power_tangent: the line c0 - k b lies below the exact limit (12) at every
+    speed; it touches it at b_hat where b_hat is above the wheel's knee; below the knee it is
+    the knee's tangent, at least T_max up to the knee (so the torque bound (11) alone binds
+    there) and of a bounded slope, where the tangent at b_hat itself would cap b at 3 b_hat
+    with slopes of up to 1e10."""
+    from taxi_planner.solve.problem import power_tangent
+
+    params = Params()
+    mo, ac = params.motor, params.aircraft
+    factor = np.array([1.0, 1.0, 0.8, 1.2, 1.0, 1.0])
+    b_hat = np.array([0.0, 1e-6, 4.0, 20.0, 100.0, 300.0])
+    c0, k = power_tangent(b_hat, factor, params)
+    pr = mo.power_max * ac.wheel_radius / factor
+    knee = (pr / mo.torque_max) ** 2
+    b = np.linspace(1e-4, 400.0, 4001)[:, None]
+    exact = pr / np.sqrt(b)
+    assert np.all(c0 - k * b <= exact * (1 + 1e-12))
+    above = b_hat > knee
+    assert above.tolist() == [False, False, False, False, True, True]
+    np.testing.assert_allclose((c0 - k * b_hat)[above], (pr / np.sqrt(b_hat))[above], rtol=1e-12)
+    np.testing.assert_allclose((c0 - k * knee)[~above], mo.torque_max, rtol=1e-12)
+    low = (c0 - k * np.minimum(b, knee))[:, ~above]
+    assert np.all(low >= mo.torque_max * (1 - 1e-12))
+    assert k.max() <= 0.5 * mo.torque_max / knee.min() * (1 + 1e-12)
+    stops = np.array([1])
+    c0s, ks = power_tangent(b_hat, factor, params, stops)
+    assert (c0s[1], ks[1]) == (mo.torque_max, 0.0)

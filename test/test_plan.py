@@ -457,3 +457,28 @@ def test_an_iterate_that_needs_limit_slack_does_not_settle_the_loop(monkeypatch)
     plan = plan_route(BEND, Params())
     assert plan.summary["iterations"] == n + 1
     assert plan.summary["fuel_kg"] == pytest.approx(cold.summary["fuel_kg"], rel=1e-4)
+
+
+@pytest.mark.parametrize("eigenvalue, expected", [
+    (0.0, 1.0),  # the map converges by itself: no damping
+    (-1.0, 0.5),  # a two-cycle: relaxation 1/2 lands on the fixed point
+    (-0.5, 1 / 1.5),  # in between: 1 / (1 - lambda)
+    (0.8, 1.0),  # a slow monotone map: at most 1, never over-relaxed
+    (-3.0, plan_module.RELAXATION),  # at least RELAXATION
+])
+def test_aitken_relaxation_on_a_linear_map(eigenvalue, expected):
+    """plan._aitken on x -> x* + lambda (x - x*): after two relaxed steps its factor is
+    Aitken's 1 / (1 - lambda), clipped to [RELAXATION, 1]; with no previous step,
+    RELAXATION."""
+    fixed = np.array([1.0, -2.0, 0.5])
+
+    def step(x):  # the solution's step from the linearisation point x
+        return fixed + eigenvalue * (x - fixed) - x
+
+    assert plan_module._aitken(1.0, step(np.zeros(3)), None) == plan_module.RELAXATION
+    x, w, last = np.zeros(3), 1.0, None
+    for _ in range(2):
+        r = step(x)
+        w = 1.0 if last is None else plan_module._aitken(w, r, last)
+        x, last = x + w * r, r
+    assert w == pytest.approx(expected, rel=1e-9)

@@ -164,9 +164,9 @@ def test_rows_are_the_bounds_of_each_interval(t_calls, tangents):
         if tangents:
             caps = []
             for factor in wheel_speed_factors(grid.curvature, ac):
-                top, k = problem.power_tangent(tangent_at, factor, params, grid.stops)
+                c0, k = problem.power_tangent(tangent_at, factor, params, grid.stops)
                 node = np.arange(end, grid.n_points - 1 + end)
-                caps.append(top[node] - k[node] * (b - tangent_at[node]))
+                caps.append(c0[node] - k[node] * b)
             cap = np.column_stack(caps) / mo.torque_max
         else:
             cap = ((mo.torque_max - mo.power_slope * (b - mo.power_knee)) / mo.torque_max
@@ -231,10 +231,11 @@ def test_plans_through_auto_use_reach_where_it_applies(monkeypatch, reference_ro
     assert used[1:] == [reach.UNSUPPORTED]
 
 
-def test_auto_takes_clarabel_where_reach_declines(monkeypatch):
-    """The exact power limit's tangents at the paper's 0.1 m/s boundary speeds are steep
-    enough to make a torque row not monotone in speed: reach declines those solves, auto
-    solves them with Clarabel, and the plan is verified (plan_route raises otherwise)."""
+def test_exact_power_tangents_are_solved_by_reach(monkeypatch):
+    """The tangents of the exact power limit (12) are taken at the wheel's power knee where
+    the previous speed is below it (problem.power_tangent), so even from the paper's 0.1
+    m/s boundary speeds every row stays monotone in speed: reach solves every solve of the
+    sequential loop, and the plan is Clarabel's."""
     said = []
     real = reach.solve
 
@@ -247,10 +248,27 @@ def test_auto_takes_clarabel_where_reach_declines(monkeypatch):
     params = PAPER.replace("planner", epsilon=1.0, power_model="exact")
     assert params.planner.start_speed == params.planner.end_speed == 0.1
     plan = plan_route(FIRST_TURN, params)
-    assert said[0] == ("optimal", None)  # the first solve has no tangents yet
-    declined = [why for status, why in said if status == reach.UNSUPPORTED]
-    assert declined and all("not monotone in speed" in why for why in declined)
-    assert plan.summary["solver"] == "clarabel"
+    assert len(said) >= 2 and said == [("optimal", None)] * len(said)
+    assert plan.summary["solver"] == "reach"
+    conic = plan_route(FIRST_TURN, params.replace("planner", solver="clarabel")).summary
+    assert plan.summary["travel_time_s"] == pytest.approx(conic["travel_time_s"], rel=1e-6)
+
+
+def test_auto_takes_clarabel_where_reach_declines(t_calls):
+    """A solve reach declines (an effort row made not monotone in speed by hand): auto
+    solves it with Clarabel, and says so."""
+    args, kwargs = t_calls["reference T"]
+    grid, effort, params = args[:3]
+    bent = type(effort)(effort.A.copy(), effort.B.copy(), effort.C)
+    bent.A[10, 2], bent.B[10, 2] = 1e5, -1e5
+    auto = backends.solve(grid, bent, params.replace("planner", solver="auto"), *args[3:],
+                          **kwargs)
+    direct = backends.solve(grid, bent, params.replace("planner", solver="clarabel"),
+                            *args[3:], **kwargs)
+    assert reach.solve(grid, bent, params, *args[3:], **kwargs).status == reach.UNSUPPORTED
+    assert auto.backend == direct.backend == "clarabel"
+    assert auto.status == "optimal"
+    assert auto.objective == pytest.approx(direct.objective, rel=1e-9)
 
 
 @pytest.mark.parametrize("change, reason", [

@@ -270,8 +270,8 @@ def build(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     else:
         # eq. (12) with the wheel speeds (1 -/+ a kappa) v / R_R, as tangents at tangent_at
         for tt, factor in zip((tl, tr), wheel_speed_factors(grid.curvature, ac)):
-            top, k = power_tangent(tangent_at, factor, params, rest_nodes(grid, params.planner))
-            cap = (top - k * (b - tangent_at)) / t_ref
+            c0, k = power_tangent(tangent_at, factor, params, rest_nodes(grid, params.planner))
+            cap = (c0 - k * b) / t_ref
             cones.abs_le(tt, cap[:-1] + sigma)
             cones.abs_le(tt, cap[1:] + sigma)
 

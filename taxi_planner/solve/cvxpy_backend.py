@@ -148,8 +148,8 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     else:
         # eq. (12) with the wheel speeds (1 -/+ a kappa) v / R_R, as tangents at tangent_at
         for tt, factor in zip((tl, tr), wheel_speed_factors(grid.curvature, ac)):
-            top, k = power_tangent(tangent_at, factor, params, rest)
-            cap = (top - cp.multiply(k, b - tangent_at)) / t_ref
+            c0, k = power_tangent(tangent_at, factor, params, rest)
+            cap = (c0 - cp.multiply(k, b)) / t_ref
             cons += [cp.abs(tt) <= cap[:-1] + sigma, cp.abs(tt) <= cap[1:] + sigma]
 
     travel_time = 2 * (ds @ d) / v_ref  # eq. (30)

@@ -84,20 +84,26 @@ class Solution:
 
 def power_tangent(b_hat: np.ndarray, wheel_factor: np.ndarray, params: Params,
                   stops: np.ndarray | None = None):
-    """Tangent of the exact power limit (12) at b_hat: T <= T0 - k (b - b_hat), per node.
+    """Tangent of the exact power limit (12) near b_hat, as a line in b: T <= c0 - k b, per
+    node; returns (c0, k), in N m and N m s^2/m^2.
 
     |T| omega <= P_max with omega = wheel_factor * sqrt(b) / R_R gives
     |T| <= f(b) = P_max R_R / (wheel_factor sqrt b). f is convex, so its tangent lies below it:
-    a conservative, convex restriction that is exact at b_hat (model notes 7).
-    stops: nodes where b = 0 (hold-short stops): no power there, the cap is T_max (k = 0)
-    instead of the tangent's unbounded slope.
+    a conservative, convex restriction that is exact at its tangent point (model notes 7).
+    The tangent point is b_hat, or the wheel's knee b_knee = (P_max R_R / (wheel_factor
+    T_max))^2 where b_hat is below it: there f >= T_max and the torque bound (11) is the
+    limit, which the knee's tangent (at least T_max for every b <= b_knee) leaves as it is,
+    while a tangent at a lower b_hat would cap b at 3 b_hat (its root) and, near standstill,
+    have slopes of 1e10 that break the conic solve.
+    stops: nodes where b = 0 (hold-short stops): no power there, the cap is T_max (k = 0).
     """
     pr = params.motor.power_max * params.aircraft.wheel_radius / np.maximum(wheel_factor, 0.05)
-    b_hat = np.maximum(b_hat, 1e-6)
-    top, k = pr / np.sqrt(b_hat), 0.5 * pr * b_hat**-1.5
+    point = np.maximum(b_hat, (pr / params.motor.torque_max) ** 2)
+    k = 0.5 * pr * point**-1.5
+    c0 = 1.5 * pr / np.sqrt(point)  # f(point) + k point
     if stops is not None and stops.size:
-        top[stops], k[stops] = params.motor.torque_max, 0.0
-    return top, k
+        c0[stops], k[stops] = params.motor.torque_max, 0.0
+    return c0, k
 
 
 def deadline_rows(grid: Grid, v_ref: float) -> tuple[sp.csr_matrix, np.ndarray]:

@@ -91,7 +91,7 @@ def rows(grid: Grid, effort: EffortMap, params: Params, tangent_at: np.ndarray |
         stops = rest_nodes(grid, params.planner)
         tangents = [power_tangent(tangent_at, factor, params, stops)
                     for factor in wheel_speed_factors(grid.curvature, ac)]
-        cap0 = np.column_stack([(top + k * tangent_at) / mo.torque_max for top, k in tangents])
+        cap0 = np.column_stack([c0 / mo.torque_max for c0, _ in tangents])
         slope = np.column_stack([k * b_ref / mo.torque_max for _, k in tangents])
     for end in (0, 1):  # the cap at b_k (end 0) and at b_k+1 (end 1)
         h, top = slope[end:grid.n_points - 1 + end], cap0[end:grid.n_points - 1 + end]
