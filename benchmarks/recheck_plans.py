@@ -18,7 +18,8 @@ the steering angle are held from node i to node i+1 (README, CLI contract):
   bound (F_yf,max, T_max).
 
 A limit holds if the recomputed value is within it to REL_TOL of the bound (the temperature:
-of its rise over ambient), the tolerance the planner's own verification uses.
+of its rise over ambient), the tolerance the planner's own verification uses. The plan's own
+summary (convex solves, travel time, fuel, wall time) is recorded beside, not checked.
 Run: `.venv/bin/python benchmarks/recheck_plans.py [--jobs 2] [--out FILE.json]`.
 """
 
@@ -38,6 +39,8 @@ from machine import describe
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 REL_TOL = 1e-3
+REPORTED = ("iterations", "travel_time_s", "fuel_kg", "wall_time_s", "prepare_time_s",
+            "solve_time_s")
 REVERSAL_SHARE = 0.1
 
 
@@ -116,7 +119,10 @@ def run_one(route: Path, workdir: Path) -> dict:
                            "--json", str(target)], capture_output=True, text=True)
     rec = {"route": f"{route.parent.name}/{route.stem}", "exit": proc.returncode}
     if proc.returncode == 0:
-        rec.update(recheck(json.loads(target.read_text())))
+        plan = json.loads(target.read_text())
+        rec.update(recheck(plan))
+        # reported, not checked: the planner's own account of the plan and its cost
+        rec.update({key: plan["summary"].get(key) for key in REPORTED})
     else:
         lines = proc.stderr.strip().splitlines()
         rec["error"] = lines[-1] if lines else f"exit {proc.returncode}"
@@ -151,6 +157,9 @@ def main() -> None:
             vals = np.array([r[key] for r in planned])
             print(f"{key}: min {vals.min():.4g}, median {np.median(vals):.4g}, "
                   f"max {vals.max():.4g}")
+        solves = np.array([r["iterations"] for r in planned])
+        print(f"convex solves per plan: total {solves.sum()}, median {np.median(solves):g}, "
+              f"max {solves.max()}")
     if args.out:
         Path(args.out).write_text(json.dumps(records, indent=1))
 
