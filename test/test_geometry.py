@@ -5,6 +5,7 @@ from hypothesis import strategies as st
 
 from taxi_planner.errors import InputError
 from taxi_planner.params import Planner
+from taxi_planner.route import geometry
 from taxi_planner.route.geometry import (
     ProfilePath,
     SmoothPath,
@@ -15,6 +16,7 @@ from taxi_planner.route.geometry import (
     grid_nodes,
     piece_nodes,
     segment_distance,
+    simplify_polyline,
     with_nodes,
 )
 from taxi_planner.route.reference import ReferenceRoute
@@ -343,3 +345,39 @@ def test_a_reversal_is_named_with_its_turn():
     with pytest.raises(InputError, match=r"^back: reversal at pose 2 \(s = 200\.0 m\): the "
                                          r"route turns back by 170 deg$"):
         clean_polyline(x, y, "back")
+
+
+def _douglas_peucker_reference(x, y, tol):
+    """Douglas-Peucker written with numpy's segment distances, recursively: the oracle."""
+    keep = {0, x.size - 1}
+
+    def split(i, j):
+        if j - i < 2:
+            return
+        d = segment_distance(x[i + 1:j], y[i + 1:j], x[i], y[i], x[j], y[j])
+        k = i + 1 + int(np.argmax(d))
+        if d[k - i - 1] > tol:
+            keep.add(k)
+            split(i, k)
+            split(k, j)
+
+    split(0, x.size - 1)
+    return np.array(sorted(keep))
+
+
+@pytest.mark.parametrize("tol", [0.01, 0.5, 2.0, 10.0])
+def test_simplify_polyline_is_douglas_peucker(tol):
+    """The compiled kernel (and its Python, where numba compiles it) keeps exactly the
+    vertices of Douglas-Peucker on random walks, dense reference samples and a polyline
+    whose vertices are at exact tolerance."""
+    rng = np.random.default_rng(7)
+    cases = [np.cumsum(rng.normal(size=(2, 400)), axis=1) for _ in range(10)]
+    cases.append(np.array(ReferenceRoute().points()))
+    cases.append(np.array([[0.0, 1.0, 2.0, 3.0, 4.0], [0.0, tol, 0.0, -tol, 0.0]]))
+    for x, y in cases:
+        want = _douglas_peucker_reference(x, y, tol)
+        np.testing.assert_array_equal(simplify_polyline(x, y, tol), want)
+        kernel = getattr(geometry._douglas_peucker, "py_func", geometry._douglas_peucker)
+        keep = np.zeros(x.size, dtype=bool)
+        kernel(x, y, tol, keep)
+        np.testing.assert_array_equal(np.flatnonzero(keep), want)

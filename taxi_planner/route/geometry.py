@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import make_interp_spline
 
+from ..compiled import compiled
 from ..errors import InputError
 from ..params import Planner
 
@@ -139,20 +140,36 @@ def simplify_polyline(x, y, tol: float) -> np.ndarray:
     Dense samples of a polyline simplify to its own vertices: the farthest sample from a
     chord is always a vertex.
     """
+    x, y = np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(y, dtype=float)
+    keep = np.zeros(x.size, dtype=np.bool_)
+    _douglas_peucker(x, y, float(tol), keep)
+    return np.flatnonzero(keep)
+
+
+@compiled
+def _douglas_peucker(x, y, tol, keep):
+    """Marks in keep the vertices Douglas-Peucker keeps: the ends, then recursively (by a
+    stack of index spans) the farthest vertex from each span's chord (the first of equals),
+    if it is farther than tol; the distance to the chord segment as segment_distance."""
     n = x.size
-    keep = np.zeros(n, dtype=bool)
-    keep[[0, n - 1]] = True
+    keep[0] = keep[n - 1] = True
     stack = [(0, n - 1)]
-    while stack:
+    while len(stack):
         i, j = stack.pop()
         if j - i < 2:
             continue
-        d = segment_distance(x[i + 1:j], y[i + 1:j], x[i], y[i], x[j], y[j])
-        k = int(np.argmax(d))
-        if d[k] > tol:
-            keep[i + 1 + k] = True
-            stack += [(i, i + 1 + k), (i + 1 + k, j)]
-    return np.flatnonzero(keep)
+        dx, dy = x[j] - x[i], y[j] - y[i]
+        den = max(dx * dx + dy * dy, 1e-300)
+        best, at = -1.0, i + 1
+        for m in range(i + 1, j):
+            t = min(max(((x[m] - x[i]) * dx + (y[m] - y[i]) * dy) / den, 0.0), 1.0)
+            d = np.hypot(x[i] + t * dx - x[m], y[i] + t * dy - y[m])
+            if d > best:
+                best, at = d, m
+        if best > tol:
+            keep[at] = True
+            stack.append((i, at))
+            stack.append((at, j))
 
 
 class SmoothPath:
