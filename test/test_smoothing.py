@@ -173,3 +173,9 @@ def test_corner_speed_limits_and_given_limits():
     assert np.allclose(grid.speed_limit[on_second_leg], 4.0)
     assert grid.speed_limit.max() == pytest.approx(p.speed_limit_straight)
     assert grid.speed_limit[np.abs(grid.curvature) > 0.01].max() <= p.speed_limit_turn_90 + 1e-9
+
+
+def test_largest_within_stops_at_its_evaluation_limit():
+    """Out of evaluations before anything fits, the answer is 0 (nothing found within),
+    not an error."""
+    assert _largest_within(lambda r: 10.0 + r, 4.975, 1e5, 1e5 + 10.0, max_evaluations=1) == 0.0

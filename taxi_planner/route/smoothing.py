@@ -246,6 +246,8 @@ def _largest_within(dev, budget: float, hi: float, dev_hi: float, rel: float = 1
             return 0.0
         if dev_lo is None:
             probe(np.sqrt(floor * hi))
+    if dev_lo is None:
+        return 0.0
     tiny = 1e-12 * budget
 
     def value(d: float) -> float:  # the function whose root is sought, of log R
