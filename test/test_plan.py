@@ -482,3 +482,24 @@ def test_aitken_relaxation_on_a_linear_map(eigenvalue, expected):
         w = 1.0 if last is None else plan_module._aitken(w, r, last)
         x, last = x + w * r, r
     assert w == pytest.approx(expected, rel=1e-9)
+
+
+def test_aitken_carries_the_previous_factor():
+    """w_k = -w_k-1 r_k-1 . (r_k - r_k-1) / |r_k - r_k-1|^2, by hand: w_k-1 = 0.6,
+    r_k-1 = (1, 0), r_k = (0.2, 0.1) give 0.6 * 0.8 / 0.65; no change of step, RELAXATION."""
+    last, step = np.array([1.0, 0.0]), np.array([0.2, 0.1])
+    assert plan_module._aitken(0.6, step, last) == pytest.approx(0.6 * 0.8 / 0.65, rel=1e-12)
+    assert plan_module._aitken(0.6, last, last) == plan_module.RELAXATION
+
+
+def test_the_relaxation_is_judged_on_the_sideslip_steps():
+    """plan._lin_step: with the sideslip model the steps of beta alone (scaled by
+    BETA_TRUST), since the speeds' steps carry the bang-bang near-ties; without it, b's (by
+    the largest speed limit squared) and a's."""
+    sol = SimpleNamespace(b=np.array([4.0, 9.0]), a=np.array([0.5]), beta=np.array([0.01, 0.03]))
+    grid = SimpleNamespace(speed_limit=np.array([2.0, 4.0]))
+    b_lin, a_hat, beta_lin = np.array([1.0, 1.0]), np.array([0.0]), np.array([0.0, 0.01])
+    np.testing.assert_allclose(plan_module._lin_step(sol, b_lin, a_hat, beta_lin, grid),
+                               np.array([0.01, 0.02]) / plan_module.BETA_TRUST)
+    np.testing.assert_allclose(plan_module._lin_step(sol, b_lin, a_hat, None, grid),
+                               [3.0 / 16, 8.0 / 16, 0.5])
