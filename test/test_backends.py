@@ -222,3 +222,56 @@ def test_conic_problem_has_the_declared_form(reference_calls):
 
 def test_every_solver_name_has_a_back_end():
     assert set(SOLVERS) == {"auto", *BACKENDS} and AUTO in BACKENDS
+
+
+@pytest.fixture(scope="module")
+def time_optimal_calls():
+    """Time-optimal paper-model solves on the first turn, where the torque bound binds from
+    the 0.1 m/s start and the power limit after it: the second solve with the tangents of
+    (12), and the one solve with the power line (28) under a 6 m/s limit, below the line's
+    knee (moved to 6.3 m/s)."""
+    exact = PAPER.replace("planner", epsilon=1.0, power_model="exact")
+    line = PAPER.replace("planner", epsilon=1.0, power_model="line",
+                         speed_limit_straight=6.0).replace("motor", power_knee=40.0)
+    with pytest.MonkeyPatch.context() as patch:
+        return {"tangents": recorded_solves(FIRST_TURN, exact, patch, 2)[1],
+                "line": recorded_solves(FIRST_TURN, line, patch, 1)[0]}
+
+
+@pytest.mark.parametrize("which", ["line", "tangents"])
+def test_the_rows_left_out_hold_at_the_optimum(time_optimal_calls, monkeypatch, which):
+    """conic.build leaves out the torque bound (11) where a cap of the power limit implies it,
+    and a cap where the torque bound implies it. Against the build with every row: fewer
+    rows, the same optimum, and at it every left-out row holds: |T| <= T_max (1 + slack) and
+    |T| <= the cap at both ends' b (+ slack) on every interval, recomputed from the
+    solution."""
+    from taxi_planner.model.vehicle import wheel_speed_factors
+    from taxi_planner.route.schedule import rest_nodes
+    from taxi_planner.solve import clarabel_backend
+
+    args, kwargs = time_optimal_calls[which]
+    grid, effort, params = args[:3]
+    pruned, _ = conic.build(*args, **kwargs)
+    sol = clarabel_backend.solve(*args, **kwargs)
+    every_row = conic._abs_le_where
+    monkeypatch.setattr(conic, "_abs_le_where", lambda cones, x, bound, rows: every_row(
+        cones, x, bound, np.ones_like(rows, dtype=bool)))
+    full, _ = conic.build(*args, **kwargs)
+    ref = clarabel_backend.solve(*args, **kwargs)
+    assert pruned.n_nonneg < full.n_nonneg
+    assert sol.status == ref.status == "optimal"
+    assert sol.objective == pytest.approx(ref.objective, rel=1e-6)
+    mo, t_max = params.motor, params.motor.torque_max
+    slack = 0.0 if sol.slack is None else sol.slack * t_max
+    tangent_at = kwargs["tangent_at"]
+    factors = wheel_speed_factors(grid.curvature, params.aircraft)
+    for torque, factor in zip((sol.torque_l, sol.torque_r), factors):
+        assert np.all(np.abs(torque) <= t_max + slack + 1e-6 * t_max)
+        if tangent_at is None:
+            c0, k = t_max + mo.power_slope * mo.power_knee, mo.power_slope
+        else:
+            c0, k = problem.power_tangent(tangent_at, factor, params,
+                                          rest_nodes(grid, params.planner))
+        cap = c0 - k * sol.b
+        for end in (cap[:-1], cap[1:]):
+            assert np.all(np.abs(torque) <= end + slack + 1e-6 * t_max)

@@ -187,6 +187,14 @@ def _pinned(var: Affine, n: int, first: float, last: float | None = None,
     return embed @ var + const
 
 
+def _abs_le_where(cones: _Builder, x: Affine, bound, rows: np.ndarray) -> None:
+    """|x| <= bound on the rows where `rows` is true (bound a number, or an Affine of x's
+    rows)."""
+    at = np.flatnonzero(rows)
+    if at.size:
+        cones.abs_le(x[at], bound if np.isscalar(bound) else bound[at])
+
+
 def build(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
           heat_limit: float | None, tangent_at: np.ndarray | None = None,
           elastic: float | None = None, beta_hat: np.ndarray | None = None,
@@ -235,9 +243,22 @@ def build(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     tl, tr, f = (affine(col).compact() / bound for col, bound in enumerate((t_ref, t_ref, f_ref)))
     # eq. (34) speed limits
     cones.nonneg(grid.speed_limit**2 / b_ref - bt)
+    # the power limit's caps per wheel, c0 - k b at each node (N m; eq. 28 or the tangents of
+    # eq. 12), and where they make a row redundant: b lies in [0, speed limit^2] at every
+    # node, and a cap falls with b, so where the cap at the node's speed limit is at least
+    # T_max the torque bound (11) implies that node's cap rows, and where the cap at
+    # standstill is below T_max at one end of an interval that end's cap rows imply the
+    # interval's torque bound. Either is left out: the same feasible set with fewer rows
+    # (about 10 % of a default-model problem's), and the two never leave out each other.
+    if tangent_at is None:
+        caps = [(np.full(n, t_ref + mo.power_slope * mo.power_knee),
+                 np.full(n, mo.power_slope))] * 2
+    else:
+        caps = [power_tangent(tangent_at, factor, params, rest_nodes(grid, params.planner))
+                for factor in wheel_speed_factors(grid.curvature, ac)]
     # eq. (11) torque bounds (elastic: plus slack)
-    for effort_row in (tl, tr):
-        cones.abs_le(effort_row, 1 + sigma)
+    for effort_row, (c0, _) in zip((tl, tr), caps):
+        _abs_le_where(cones, effort_row, 1 + sigma, np.minimum(c0[:-1], c0[1:]) >= t_ref)
     # the nose-gear bound. The force is held over the interval at its midpoint state (eqs.
     # 23-25). With a prescribed sideslip (the paper's zero) the force the interval's
     # curvature needs is exactly affine in b (v^2), so the bound at both ends' b holds it at
@@ -260,20 +281,14 @@ def build(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
         cones.nonneg(beta - np.maximum(beta_hat - beta_trust, -BETA_MAX),
                      np.minimum(beta_hat + beta_trust, BETA_MAX) - beta)
     # the power limit holds at both ends' speeds of each interval: for a torque held over the
-    # interval that is the whole interval (the speed is monotone in it)
-    if tangent_at is None:
-        # eq. (28) power line, applied to driving and braking as in (33)
-        power_line = 1 - mo.power_slope * (b - mo.power_knee) / t_ref
-        for end in (power_line[:-1], power_line[1:]):
-            cones.abs_le(tl, end + sigma)
-            cones.abs_le(tr, end + sigma)
-    else:
-        # eq. (12) with the wheel speeds (1 -/+ a kappa) v / R_R, as tangents at tangent_at
-        for tt, factor in zip((tl, tr), wheel_speed_factors(grid.curvature, ac)):
-            c0, k = power_tangent(tangent_at, factor, params, rest_nodes(grid, params.planner))
-            cap = (c0 - k * b) / t_ref
-            cones.abs_le(tt, cap[:-1] + sigma)
-            cones.abs_le(tt, cap[1:] + sigma)
+    # interval that is the whole interval (the speed is monotone in it). Eq. (28), the power
+    # line, applied to driving and braking as in (33); or eq. (12) with the wheel speeds
+    # (1 -/+ a kappa) v / R_R, as tangents at tangent_at (problem.power_tangent)
+    for tt, (c0, k) in zip((tl, tr), caps):
+        cap = (c0 - k * b) / t_ref
+        needed = c0 - k * grid.speed_limit**2 < t_ref
+        _abs_le_where(cones, tt, cap[:-1] + sigma, needed[:-1])
+        _abs_le_where(cones, tt, cap[1:] + sigma, needed[1:])
 
     travel_time = (2 / v_ref) * d.dot(ds)  # eq. (30)
     if grid.dwell is not None:  # the stops' dwells, a constant
