@@ -241,13 +241,11 @@ def _largest_within(dev, budget: float, hi: float, dev_hi: float, rel: float = 1
         hi, dev_hi = r, d
         return False
 
-    while dev_lo is None and evaluations < max_evaluations:  # bisect down towards floor
-        if hi <= floor * (1 + rel) or (hi < 100 * floor and not probe(floor)):
+    while dev_lo is None:  # bisect down towards floor, then floor itself
+        if evaluations >= max_evaluations or (hi < 100 * floor and not probe(floor)):
             return 0.0
-        if dev_lo is None:
+        if hi >= 100 * floor:
             probe(np.sqrt(floor * hi))
-    if dev_lo is None:
-        return 0.0
     tiny = 1e-12 * budget
 
     def value(d: float) -> float:  # the function whose root is sought, of log R

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from ..model.vehicle import EffortMap, wheel_speed_factors
+from ..model.vehicle import EffortMap
 from ..params import Params
 from ..route.geometry import Grid
 from ..route.operators import (
@@ -31,7 +31,6 @@ from ..route.operators import (
     interval_second_derivative_matrix,
     midpoints,
 )
-from ..route.schedule import rest_nodes
 from .affine import Affine
 from .problem import (
     BETA_MAX,
@@ -44,7 +43,7 @@ from .problem import (
     Solution,
     deadline_rows,
     idle_time_to_slot,
-    power_tangent,
+    power_caps,
 )
 
 
@@ -250,12 +249,7 @@ def build(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     # standstill is below T_max at one end of an interval that end's cap rows imply the
     # interval's torque bound. Either is left out: the same feasible set with fewer rows
     # (about 10 % of a default-model problem's), and the two never leave out each other.
-    if tangent_at is None:
-        caps = [(np.full(n, t_ref + mo.power_slope * mo.power_knee),
-                 np.full(n, mo.power_slope))] * 2
-    else:
-        caps = [power_tangent(tangent_at, factor, params, rest_nodes(grid, params.planner))
-                for factor in wheel_speed_factors(grid.curvature, ac)]
+    caps = power_caps(grid, params, tangent_at)
     # eq. (11) torque bounds (elastic: plus slack)
     for effort_row, (c0, _) in zip((tl, tr), caps):
         _abs_le_where(cones, effort_row, 1 + sigma, np.minimum(c0[:-1], c0[1:]) >= t_ref)

@@ -14,8 +14,10 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..model.flyability import REVERSAL_SHARE
+from ..model.vehicle import wheel_speed_factors
 from ..params import Params
 from ..route.geometry import Grid
+from ..route.schedule import rest_nodes
 
 # Clarabel's 1e-8 defaults sit at the edge of double precision for this problem: the
 # residuals reach 1e-11, then the duality gap stalls between 1e-8 and 1e-6 on round-off.
@@ -104,6 +106,21 @@ def power_tangent(b_hat: np.ndarray, wheel_factor: np.ndarray, params: Params,
     if stops is not None and stops.size:
         c0[stops], k[stops] = params.motor.torque_max, 0.0
     return c0, k
+
+
+def power_caps(grid: Grid, params: Params, tangent_at: np.ndarray | None):
+    """The power limit's cap on |T| per wheel (left, right) as lines in b, c0 - k b per
+    node: (c0, k) in N m and N m s^2/m^2. The power line (28), T_max - k_P (b - b_P), where
+    tangent_at is None; else the tangents of (12) at tangent_at (power_tangent, with T_max
+    at the nodes at rest)."""
+    if tangent_at is None:
+        mo, n = params.motor, grid.n_points
+        line = (np.full(n, mo.torque_max + mo.power_slope * mo.power_knee),
+                np.full(n, mo.power_slope))
+        return [line, line]
+    stops = rest_nodes(grid, params.planner)
+    return [power_tangent(tangent_at, factor, params, stops)
+            for factor in wheel_speed_factors(grid.curvature, params.aircraft)]
 
 
 def deadline_rows(grid: Grid, v_ref: float) -> tuple[sp.csr_matrix, np.ndarray]:

@@ -33,13 +33,12 @@ import time
 import numpy as np
 
 from ..compiled import compiled
-from ..model.vehicle import EffortMap, interval_times, wheel_speed_factors
+from ..model.vehicle import EffortMap, interval_times
 from ..params import Params
 from ..route.geometry import Grid
 from ..route.operators import midpoints
-from ..route.schedule import rest_nodes
 from .conic import failed
-from .problem import BETA_TRUST, LimitRows, Solution, power_tangent
+from .problem import BETA_TRUST, LimitRows, Solution, power_caps
 
 TOL = 1e-9  # feasibility tolerance of the scaled rows (order 1: bounds and b / v_ref^2)
 ZERO = 1e-12  # a scaled coefficient below this is 0: its term is below the tolerance
@@ -84,15 +83,10 @@ def rows(grid: Grid, effort: EffortMap, params: Params, tangent_at: np.ndarray |
         cy += [end_y[:, 2:], -end_y[:, 2:]]
         cx += [end_x[:, 2:], -end_x[:, 2:]]
         g += [1 - c[:, 2:], 1 + c[:, 2:]]  # eq. (11) and the nose-gear bound, |e| <= 1
-    if tangent_at is None:  # eq. (28): |T| <= T_max - k_P (b - b_P) at both ends' b
-        cap0 = np.full((grid.n_points, 2), 1 + mo.power_slope * mo.power_knee / mo.torque_max)
-        slope = np.full((grid.n_points, 2), mo.power_slope * b_ref / mo.torque_max)
-    else:  # eq. (12) by its tangents at tangent_at, per wheel (conic.build)
-        stops = rest_nodes(grid, params.planner)
-        tangents = [power_tangent(tangent_at, factor, params, stops)
-                    for factor in wheel_speed_factors(grid.curvature, ac)]
-        cap0 = np.column_stack([c0 / mo.torque_max for c0, _ in tangents])
-        slope = np.column_stack([k * b_ref / mo.torque_max for _, k in tangents])
+    # eq. (28) or the tangents of (12), per wheel, at both ends' b (conic.build)
+    caps = power_caps(grid, params, tangent_at)
+    cap0 = np.column_stack([c0 / mo.torque_max for c0, _ in caps])
+    slope = np.column_stack([k * b_ref / mo.torque_max for _, k in caps])
     for end in (0, 1):  # the cap at b_k (end 0) and at b_k+1 (end 1)
         h, top = slope[end:grid.n_points - 1 + end], cap0[end:grid.n_points - 1 + end]
         hy, hx = (h, np.zeros_like(h)) if end else (np.zeros_like(h), h)
