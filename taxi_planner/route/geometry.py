@@ -6,6 +6,7 @@ All lengths in metres, angles in radians, curvature in 1/m (positive turning lef
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 from scipy.interpolate import make_interp_spline
@@ -179,10 +180,14 @@ class SmoothPath:
         x, y = clean_polyline(x, y, where)
         chord = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
         degree = min(5, x.size - 1)
-        self._spline = make_interp_spline(chord, np.column_stack([x, y]), k=degree)
+        spline = make_interp_spline(chord, np.column_stack([x, y]), k=degree)
+        # position and its first three derivatives, each its own spline: a derivative's
+        # spline (degree k - d) evaluates faster than the quintic's derivative
+        self._derivs = [spline] + [spline.derivative(d) if d <= degree
+                                   else partial(spline, nu=d) for d in range(1, 4)]
         n_table = max(int(chord[-1] / TABLE_STEP), 4 * x.size, 64)
         u = np.linspace(0.0, chord[-1], n_table + 1)
-        self._d1 = self._spline(u, 1)
+        self._d1 = self._derivs[1](u)
         speed = np.linalg.norm(self._d1, axis=1)
         self._u = u
         self._s = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(u))])
@@ -200,10 +205,10 @@ class SmoothPath:
 
     def _at(self, u: np.ndarray, first: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """sample at spline parameters u, with the first derivative there if known."""
-        x, y = self._spline(u).T
-        x1, y1 = (self._spline(u, 1) if first is None else first).T
-        x2, y2 = self._spline(u, 2).T
-        x3, y3 = self._spline(u, 3).T
+        x, y = self._derivs[0](u).T
+        x1, y1 = (self._derivs[1](u) if first is None else first).T
+        x2, y2 = self._derivs[2](u).T
+        x3, y3 = self._derivs[3](u).T
         speed2 = x1 * x1 + y1 * y1
         speed = np.sqrt(speed2)
         cross = x1 * y2 - y1 * x2
