@@ -115,6 +115,19 @@ def test_status_limits_and_bad_input():
         solve_conic(p.q, p.A, p.b, p.n_nonneg + 1, p.soc_dims)
 
 
+def test_stalled_progress_returns_the_best_iterate():
+    """Tolerances the normal equations cannot reach (their conditioning is the KKT system's
+    squared): once the best iterate meets the reduced tolerances and round-off stops the
+    progress, that iterate comes back as optimal_inaccurate after stall_iterations (before,
+    200 iterations to max_iterations, whose last iterate had drifted off)."""
+    p = planning_problem(reference_grid(4.0))
+    ref = clarabel_solve(p)
+    result = solve_conic(*p.args, tol_gap_abs=1e-14, tol_gap_rel=1e-14, tol_feas=1e-14)
+    assert result.status == "optimal_inaccurate"
+    assert result.iterations < 60
+    assert result.objective == pytest.approx(ref.obj_val, rel=1e-8)
+
+
 def _cone_pair(rng, n_nonneg, dims):
     parts_s, parts_z = [rng.uniform(0.1, 2, n_nonneg)], [rng.uniform(0.1, 2, n_nonneg)]
     for k in dims:

@@ -54,6 +54,8 @@ class IpmSettings:
     static_regularization: float = 1e-11  # delta on the normal matrix diagonal
     refine_steps: int = 4  # at most; it stops when the residual is refine_rel_tol
     refine_rel_tol: float = 1e-10  # of the KKT right-hand side largest entry
+    refine_below: float = 1e-3  # refined solves once the gap or a residual is below it
+    stall_iterations: int = 5  # stop when the best iterate has not improved for this many
 
 
 @dataclass(frozen=True)
@@ -426,6 +428,7 @@ class _Solver:
                        self.At.data)
         self.perm = self.normal.perm.astype(np.int64)
         self.norm_q, self.norm_b = _inf(q), _inf(b)
+        self.refine = True  # the start's solves; then off until check turns it on
 
     def times(self, x: np.ndarray, transpose: bool = False) -> np.ndarray:
         """A x (or A^T x)."""
@@ -438,22 +441,23 @@ class _Solver:
 
     def ksolve(self, chol: EnvelopeCholesky, scaled: bool, r1, r2):
         """[[0, A^T], [A, -W^2]] [dx; dz] = [r1; r2] by the normal equations (W = I unless
-        scaled), refined on both rows' residuals."""
+        scaled), refined on both rows' residuals while self.refine."""
         st, normal, A, At = self.st, self.normal, self.A, self.At
+        steps = st.refine_steps if self.refine else 0
         if self.compiled:
             return kernels.ksolve(self.a_mat, self.at_mat, self.cones.packed, scaled,
                                   (chol.val, normal.ptr, normal.first, self.perm,
                                    *chol.woodbury), r1, r2,
-                                  st.refine_steps, st.refine_rel_tol)
+                                  steps, st.refine_rel_tol)
         winv2 = self.cones.winv2 if scaled else _identity
         w2 = self.cones.w2 if scaled else _identity
         dx, dz, e1, e2 = np.zeros(self.n), np.zeros(self.m), r1, r2
         scale, last = max(_inf(r1), _inf(r2), 1e-300), np.inf
-        for step in range(st.refine_steps + 1):
+        for step in range(steps + 1):
             cx = normal.solve(chol, e1 + At @ winv2(e2))
             dx += cx
             dz += winv2(A @ cx - e2)
-            if step == st.refine_steps:
+            if step == steps:
                 break
             e1, e2 = r1 - At @ dz, r2 - A @ dx + w2(dz)
             err = max(_inf(e1), _inf(e2))
@@ -485,6 +489,13 @@ class _Solver:
         gap_rel = gap_abs / max(1.0, min(abs(pcost), abs(dcost)))
         res_p = _inf(rz) / tau / max(1.0, self.norm_b + _inf(xs) + _inf(ss))
         res_d = _inf(rx) / tau / max(1.0, self.norm_q + _inf(xs) + _inf(zs))
+        self.refine |= max(min(gap_abs, gap_rel), res_p, res_d) < st.refine_below
+        if not reduced:  # how far from optimal, in multiples of the tolerances
+            self.merit = max(min(gap_abs / gap_abs_tol, gap_rel / gap_rel_tol),
+                             res_p / feas_tol, res_d / feas_tol)
+            self.near = max(min(gap_abs / st.reduced_tol_gap_abs,
+                                gap_rel / st.reduced_tol_gap_rel),
+                            res_p / st.reduced_tol_feas, res_d / st.reduced_tol_feas) < 1.0
         if (gap_abs < gap_abs_tol or gap_rel < gap_rel_tol) and res_p < feas_tol \
                 and res_d < feas_tol:
             return "optimal"
@@ -520,10 +531,19 @@ class _Solver:
         return alpha
 
     def run(self, verbose: bool):
-        """Iterate to a status; returns (status, iterations, x, s, z, tau)."""
+        """Iterate to a status; returns (status, iterations, x, s, z, tau).
+
+        Where round-off stops the progress (the normal equations square the KKT system's
+        conditioning; near the optimum the residuals can grow again), it stops after
+        stall_iterations without a better iterate once the best one meets the reduced
+        tolerances, and returns that one as optimal_inaccurate (as Clarabel's AlmostSolved
+        at InsufficientProgress). At any other stop the best iterate is judged at the
+        reduced tolerances."""
         st, q, b, cones = self.st, self.q, self.b, self.cones
         x, s, z, tau, kappa = self.start()
+        self.refine = False
         status, k = "max_iterations", 0
+        best, best_merit, best_at, best_near = None, np.inf, 0, False
         for k in range(st.max_iter + 1):
             rx = self.times(z, True) + q * tau
             rz = self.times(x) + s - b * tau
@@ -536,6 +556,11 @@ class _Solver:
                       f"tau {tau:.1e} kappa {kappa:.1e}")
             if found is not None:
                 return found, k, x, s, z, tau
+            if self.merit < best_merit:
+                best, best_merit, best_at, best_near = (x, s, z, tau), self.merit, k, self.near
+            elif best_near and k - best_at >= st.stall_iterations:
+                status = "numerical_error"
+                break
             if k == st.max_iter:
                 break
             cones.scaling(s, z)
@@ -566,6 +591,9 @@ class _Solver:
             alpha = min(1.0, st.max_step_fraction
                         * self.step_to_boundary(it, ds, dz, dtau, dkappa))
             if not np.isfinite(alpha) or alpha < 1e-10:
+                if not self.refine:  # the unrefined step was too inexact: again, refined
+                    self.refine = True
+                    continue
                 status = "numerical_error"
                 break
             for _ in range(50):  # back off where round-off put the step on the boundary
@@ -575,6 +603,8 @@ class _Solver:
                 alpha *= 0.8
             x, s, z = x + alpha * dx, s_new, z_new
             tau, kappa = tau + alpha * dtau, kappa + alpha * dkappa
+        if best is not None and best_merit < self.merit:
+            x, s, z, tau = best
         found = self.check(x, s, z, tau, self.times(z, True) + q * tau,
                            self.times(x) + s - b * tau, reduced=True)
         if found is not None:
