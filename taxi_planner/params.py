@@ -179,7 +179,8 @@ class Planner:
                      "scipy.sparse build, Clarabel), cvxpy (the readable reference model), ipm "
                      "(direct build, the banded interior-point method), reach (the "
                      "time-optimal paper model only, by reachability), or auto (reach where "
-                     "it applies, else clarabel)", "issue 9", choices=SOLVERS)
+                     "it applies, else ipm for the paper model's one solve where numba is "
+                     "installed, clarabel for the sequential loop's solves)", "issue 9", choices=SOLVERS)
 
 
 SECTIONS: dict[str, type] = {"aircraft": Aircraft, "motor": Motor, "apu": Apu,
@@ -194,6 +195,15 @@ class Params:
     motor: Motor = field(default_factory=Motor)
     apu: Apu = field(default_factory=Apu)
     planner: Planner = field(default_factory=Planner)
+
+    @property
+    def sequential(self) -> bool:
+        """True where planning takes the sequential loop (the sideslip cornering model, the
+        exact power limit (12) or a flyability limit), not the paper's one convex solve."""
+        ac, pl = self.aircraft, self.planner
+        return (pl.cornering_model == "sideslip" or pl.power_model == "exact"
+                or pl.thermal_limit != "none" or pl.jerk_max is not None
+                or ac.steering_angle_max is not None or ac.steering_rate_max is not None)
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
         """Nested plain dict, exactly as in the YAML."""

@@ -142,7 +142,7 @@ def plan_on_grid(grid: Grid, params: Params, started: float | None = None,
     started = time.perf_counter() if started is None else started
     plan, spent = None, (0.0, 0.0)
     fallback = None if warm is None else other_route(warm.grid, grid)
-    if warm is not None and fallback is None and not _sequential(params):
+    if warm is not None and fallback is None and not params.sequential:
         fallback = "one convex solve: nothing to warm-start"
     if warm is not None and fallback is None:
         plan, sol, info, fallback = _warm_plan(grid, params, start_acceleration, warm)
@@ -227,12 +227,6 @@ def stop_speeds(grid: Grid, b: np.ndarray) -> np.ndarray:
     return b
 
 
-def _sequential(params: Params) -> bool:
-    """True where planning takes the sequential loop, not the paper's one convex solve."""
-    pl = params.planner
-    return pl.cornering_model == "sideslip" or pl.power_model == "exact" or _has_limits(params)
-
-
 def _near_thermal_limit(hottest: float, params: Params) -> bool:
     """The temperature rows are needed: the hottest motor (degC) within THERMAL_MARGIN."""
     mo = params.motor
@@ -289,7 +283,7 @@ def solve_sequential(grid: Grid, params: Params, start_acceleration: float | Non
     elastic = ELASTIC_WEIGHT if sideslip else None
     m = grid.n_points - 1
     kappa, kappa_rate = model.interval_curvature(grid.s, grid.curvature)
-    sequential = _sequential(params)
+    sequential = params.sequential
     seed = seed if sequential else None
     # the first linearisation point; the paper's one-shot model linearises nothing
     b_hat, sol, solve_time, build_time = None, None, 0.0, 0.0
@@ -426,12 +420,6 @@ def _add_reversal_rows(rows: tuple[set, set], sol, params: Params) -> bool:
         found = found or bool(new)
         kept.update(new)
     return found
-
-
-def _has_limits(params: Params) -> bool:
-    ac, pl = params.aircraft, params.planner
-    return (pl.thermal_limit != "none" or pl.jerk_max is not None
-            or ac.steering_angle_max is not None or ac.steering_rate_max is not None)
 
 
 def _limit_slack(sol) -> float:

@@ -16,20 +16,21 @@ from conftest import PAPER
 
 from taxi_planner import plan as plan_module
 from taxi_planner.apps.table2 import HEAT_LIMIT_HT, table2_params
+from taxi_planner.compiled import HAVE_NUMBA
 from taxi_planner.errors import InfeasibleError
 from taxi_planner.params import SOLVERS, Params
 from taxi_planner.plan import plan_route
 from taxi_planner.route.load import RouteInput
 from taxi_planner.route.reference import ReferenceRoute
 from taxi_planner.solve import conic, problem
-from taxi_planner.solve.backends import AUTO, BACKENDS, backend
+from taxi_planner.solve.backends import AUTO, AUTO_ONE_SOLVE, BACKENDS, auto, backend
 from taxi_planner.solve.problem import LIMIT_WEIGHT, SMOOTHING
 
 REFERENCE = "cvxpy"
-# ipm is held to the reference apart (test_ipm_on_the_sequential_loop_solves): at the
-# comparisons' 1e-8 feasibility it sometimes stops at its iteration limit; reach solves the
-# time-optimal case only, and test_reach holds it to the reference there
-OTHERS = [name for name in BACKENDS if name not in (REFERENCE, "ipm", "reach")]
+# reach solves the time-optimal case only, and test_reach holds it to the reference there.
+# (ipm was held apart until it returned its best iterate where round-off stops its progress:
+# at these 1e-8 tolerances it sometimes ran to its iteration limit.)
+OTHERS = [name for name in BACKENDS if name not in (REFERENCE, "reach")]
 OBJECTIVE_TOL = 1e-6  # relative, the issue's
 # The comparisons solve to a 1e-7 gap: at the planner's own 1e-6 (SOLVER_OPTS) each answer
 # lies within 1e-6 of the optimum, so two of them differ by up to a few 1e-6 (observed
@@ -159,14 +160,6 @@ def test_first_and_later_solves_of_the_sequential_loop(loop_calls):
             assert np.abs(sol.b - ref.b).max() < 1e-3 * ref.b.max()
 
 
-def test_ipm_on_the_sequential_loop_solves(loop_calls):
-    """Once an xfail: the power tangents at near-zero speeds had slopes of 1e10, and ipm
-    stopped at its iteration limit at these 1e-8 tolerances (problem.power_tangent now
-    takes them at the power knee)."""
-    for call in (loop_calls[0], loop_calls[-1]):
-        same_optimum(call, others=["ipm"])
-
-
 def test_elastic_solve_with_slack(monkeypatch):
     """Motors barely stronger than the rolling resistance needs (2.4 kN m each): the first
     elastic solve needs slack (at the start, observed 1.6 of T_max); the back ends agree on
@@ -221,7 +214,24 @@ def test_conic_problem_has_the_declared_form(reference_calls):
 
 
 def test_every_solver_name_has_a_back_end():
-    assert set(SOLVERS) == {"auto", *BACKENDS} and AUTO in BACKENDS
+    assert set(SOLVERS) == {"auto", *BACKENDS} and {AUTO, AUTO_ONE_SOLVE} <= set(BACKENDS)
+
+
+def test_auto_takes_ipm_for_the_one_solve_and_clarabel_for_the_loop():
+    """auto's conic back end: ipm for the paper model's one solve where numba is installed
+    (measured fastest there; README "Benchmark"), Clarabel for the sequential loop's solves
+    (each solve of a repeated pattern updates its kept solver). The plan says which, and it
+    is Clarabel's plan."""
+    one = PAPER.replace("planner", epsilon=0.0, power_model="line")
+    assert not one.sequential and Params().sequential
+    assert auto(Params()) == "clarabel"
+    assert auto(one) == ("ipm" if HAVE_NUMBA else "clarabel")
+    plan = plan_route(FIRST_TURN, one).summary
+    assert plan["solver"] == auto(one)
+    ref = plan_route(FIRST_TURN, one.replace("planner", solver="clarabel")).summary
+    for key in ("travel_time_s", "fuel_kg"):
+        assert plan[key] == pytest.approx(ref[key], rel=1e-6)
+    assert plan_route(LINE, AT_REST).summary["solver"] == "clarabel"
 
 
 @pytest.fixture(scope="module")
