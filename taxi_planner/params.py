@@ -180,7 +180,8 @@ class Planner:
                      "(direct build, the banded interior-point method), reach (the "
                      "time-optimal paper model only, by reachability), or auto (reach where "
                      "it applies, else ipm for the paper model's one solve where numba is "
-                     "installed, clarabel for the sequential loop's solves)", "issue 9", choices=SOLVERS)
+                     "installed, clarabel for the sequential loop's solves)", "issue 9",
+                     choices=SOLVERS)
 
 
 SECTIONS: dict[str, type] = {"aircraft": Aircraft, "motor": Motor, "apu": Apu,
