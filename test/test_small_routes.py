@@ -12,7 +12,6 @@ from conftest import PAPER
 from ipopt_oracle import ipopt_plan
 from toppra_oracle import toppra_time
 
-from taxi_planner import plan as plan_module
 from taxi_planner.params import Params
 from taxi_planner.plan import plan_route
 from taxi_planner.route.load import RouteInput
@@ -271,9 +270,9 @@ def test_one_convex_solve_only_without_limits(short_route, short_plans):
             "planner", epsilon=1.0))
         assert plan.summary["iterations"] >= 2, key
     # the models that are linearised: the sideslip and the exact power (12), each alone
-    assert not plan_module._sequential(LINE)
+    assert not LINE.sequential
     for key, value in (("cornering_model", "sideslip"), ("power_model", "exact")):
-        assert plan_module._sequential(LINE.replace("planner", **{key: value})), key
+        assert LINE.replace("planner", **{key: value}).sequential, key
 
 
 def test_the_power_line_with_an_inactive_limit_is_the_one_solve_plan():
