@@ -20,7 +20,7 @@ import warnings
 import cvxpy as cp
 import numpy as np
 
-from ..model.vehicle import EffortMap, wheel_speed_factors
+from ..model.vehicle import EffortMap
 from ..params import Params
 from ..route.geometry import Grid
 from ..route.operators import (
@@ -41,7 +41,7 @@ from .problem import (
     Solution,
     deadline_rows,
     idle_time_to_slot,
-    power_tangent,
+    power_caps,
 )
 
 VERBOSE = False
@@ -139,18 +139,12 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     if free:
         cons += [cp.abs(beta) <= BETA_MAX, cp.abs(beta - beta_hat) <= beta_trust]
     # the power limit holds at both ends' speeds of each interval: for a torque held over the
-    # interval that is the whole interval (the speed is monotone in it)
-    if tangent_at is None:
-        # eq. (28) power line, applied to driving and braking as in (33)
-        power_line = 1 - mo.power_slope * (b - mo.power_knee) / t_ref
-        for end in (power_line[:-1], power_line[1:]):
-            cons += [cp.abs(tl) <= end + sigma, cp.abs(tr) <= end + sigma]
-    else:
-        # eq. (12) with the wheel speeds (1 -/+ a kappa) v / R_R, as tangents at tangent_at
-        for tt, factor in zip((tl, tr), wheel_speed_factors(grid.curvature, ac)):
-            c0, k = power_tangent(tangent_at, factor, params, rest)
-            cap = (c0 - cp.multiply(k, b)) / t_ref
-            cons += [cp.abs(tt) <= cap[:-1] + sigma, cp.abs(tt) <= cap[1:] + sigma]
+    # interval that is the whole interval (the speed is monotone in it). Per wheel a cap
+    # c0 - k b: eq. (28), the power line, applied to driving and braking as in (33); or eq.
+    # (12) with the wheel speeds (1 -/+ a kappa) v / R_R, as tangents at tangent_at
+    for tt, (c0, k) in zip((tl, tr), power_caps(grid, params, tangent_at)):
+        cap = (c0 - cp.multiply(k, b)) / t_ref
+        cons += [cp.abs(tt) <= cap[:-1] + sigma, cp.abs(tt) <= cap[1:] + sigma]
 
     travel_time = 2 * (ds @ d) / v_ref  # eq. (30)
     if grid.dwell is not None:  # the stops' dwells, a constant
