@@ -407,6 +407,14 @@ def _identity(v: np.ndarray) -> np.ndarray:
     return v
 
 
+def _distance(measured, gap_abs_tol: float, gap_rel_tol: float, feas_tol: float) -> float:
+    """How far measured (Solver.measures) is from these tolerances, in multiples of them:
+    below 1 where either gap and both residuals are within them."""
+    gap_abs, gap_rel, res_p, res_d = measured
+    return max(min(gap_abs / gap_abs_tol, gap_rel / gap_rel_tol), res_p / feas_tol,
+               res_d / feas_tol)
+
+
 def _inf(v: np.ndarray) -> float:
     return float(np.max(np.abs(v))) if v.size else 0.0
 
@@ -428,7 +436,7 @@ class _Solver:
                        self.At.data)
         self.perm = self.normal.perm.astype(np.int64)
         self.norm_q, self.norm_b = _inf(q), _inf(b)
-        self.refine = True  # the start's solves; then off until check turns it on
+        self.refine = True  # the start's solves; then off until run turns it on
 
     def times(self, x: np.ndarray, transpose: bool = False) -> np.ndarray:
         """A x (or A^T x)."""
@@ -476,29 +484,28 @@ class _Solver:
         _, z = self.ksolve(chol, False, -self.q, np.zeros(self.m))
         return x, cones.shift(-z0), cones.shift(z), 1.0, 1.0
 
-    def check(self, x, s, z, tau, rx, rz, reduced: bool) -> str | None:
-        """Clarabel's termination tests on the iterate; a status or None."""
-        st, q, b = self.st, self.q, self.b
-        tol = (st.reduced_tol_gap_abs, st.reduced_tol_gap_rel, st.reduced_tol_feas,
-               st.reduced_tol_infeas_abs, st.reduced_tol_infeas_rel) if reduced else (
-            st.tol_gap_abs, st.tol_gap_rel, st.tol_feas, st.tol_infeas_abs, st.tol_infeas_rel)
-        gap_abs_tol, gap_rel_tol, feas_tol, inf_abs, inf_rel = tol
+    def measures(self, x, s, z, tau, rx, rz) -> tuple[float, float, float, float]:
+        """The iterate's absolute and relative duality gap and its primal and dual residuals,
+        normalised as Clarabel's termination tests take them."""
+        q, b = self.q, self.b
         xs, ss, zs = x / tau, s / tau, z / tau
         pcost, dcost = q @ xs, -(b @ zs)
         gap_abs = abs(pcost - dcost)
         gap_rel = gap_abs / max(1.0, min(abs(pcost), abs(dcost)))
         res_p = _inf(rz) / tau / max(1.0, self.norm_b + _inf(xs) + _inf(ss))
         res_d = _inf(rx) / tau / max(1.0, self.norm_q + _inf(xs) + _inf(zs))
-        self.refine |= max(min(gap_abs, gap_rel), res_p, res_d) < st.refine_below
-        if not reduced:  # how far from optimal, in multiples of the tolerances
-            self.merit = max(min(gap_abs / gap_abs_tol, gap_rel / gap_rel_tol),
-                             res_p / feas_tol, res_d / feas_tol)
-            self.near = max(min(gap_abs / st.reduced_tol_gap_abs,
-                                gap_rel / st.reduced_tol_gap_rel),
-                            res_p / st.reduced_tol_feas, res_d / st.reduced_tol_feas) < 1.0
-        if (gap_abs < gap_abs_tol or gap_rel < gap_rel_tol) and res_p < feas_tol \
-                and res_d < feas_tol:
+        return gap_abs, gap_rel, res_p, res_d
+
+    def check(self, x, s, z, measured, reduced: bool) -> str | None:
+        """Clarabel's termination tests on the iterate (measured: its measures); a status
+        or None."""
+        st, q, b = self.st, self.q, self.b
+        tol = (st.reduced_tol_gap_abs, st.reduced_tol_gap_rel, st.reduced_tol_feas,
+               st.reduced_tol_infeas_abs, st.reduced_tol_infeas_rel) if reduced else (
+            st.tol_gap_abs, st.tol_gap_rel, st.tol_feas, st.tol_infeas_abs, st.tol_infeas_rel)
+        if _distance(measured, *tol[:3]) < 1.0:
             return "optimal"
+        inf_abs, inf_rel = tol[3:]
         # certificates: A^T z = 0, b^T z < 0 (primal infeasible); A x + s = 0, q^T x < 0
         bz, qx = b @ z, q @ x
         if bz < 0 and -bz > inf_abs * max(1.0, _inf(z)) and \
@@ -549,18 +556,23 @@ class _Solver:
             rz = self.times(x) + s - b * tau
             rtau = q @ x + b @ z + kappa
             mu = (s @ z + tau * kappa) / (cones.degree + 1)
-            found = self.check(x, s, z, tau, rx, rz, reduced=False)
+            measured = self.measures(x, s, z, tau, rx, rz)
+            found = self.check(x, s, z, measured, reduced=False)
             if verbose:
                 print(f"{k:3d} pcost {q @ x / tau:+.8e} dcost {-(b @ z) / tau:+.8e} "
                       f"res {_inf(rz) / tau:.1e} {_inf(rx) / tau:.1e} mu {mu:.1e} "
                       f"tau {tau:.1e} kappa {kappa:.1e}")
             if found is not None:
                 return found, k, x, s, z, tau
-            if self.merit < best_merit:
-                best, best_merit, best_at, best_near = (x, s, z, tau), self.merit, k, self.near
+            merit = _distance(measured, st.tol_gap_abs, st.tol_gap_rel, st.tol_feas)
+            if merit < best_merit:
+                best, best_merit, best_at = (x, s, z, tau), merit, k
+                best_near = _distance(measured, st.reduced_tol_gap_abs, st.reduced_tol_gap_rel,
+                                      st.reduced_tol_feas) < 1.0
             elif best_near and k - best_at >= st.stall_iterations:
                 status = "numerical_error"
                 break
+            self.refine |= _distance(measured, *(st.refine_below,) * 3) < 1.0
             if k == st.max_iter:
                 break
             cones.scaling(s, z)
@@ -603,10 +615,11 @@ class _Solver:
                 alpha *= 0.8
             x, s, z = x + alpha * dx, s_new, z_new
             tau, kappa = tau + alpha * dtau, kappa + alpha * dkappa
-        if best is not None and best_merit < self.merit:
+        if best is not None and best_merit < merit:
             x, s, z, tau = best
-        found = self.check(x, s, z, tau, self.times(z, True) + q * tau,
-                           self.times(x) + s - b * tau, reduced=True)
+        measured = self.measures(x, s, z, tau, self.times(z, True) + q * tau,
+                                 self.times(x) + s - b * tau)
+        found = self.check(x, s, z, measured, reduced=True)
         if found is not None:
             status = found + "_inaccurate"
         return status, k, x, s, z, tau
