@@ -12,10 +12,10 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from taxi_planner import plan as plan_module  # noqa: E402
 from taxi_planner.apps.table2 import HEAT_LIMIT_HT, ROLLING_COEFFICIENT, paper_setup  # noqa: E402
 from taxi_planner.params import Params  # noqa: E402
 from taxi_planner.plan import plan_route  # noqa: E402
+from taxi_planner.plan import sequential as plan_sequential  # noqa: E402
 from taxi_planner.route.load import load_route  # noqa: E402
 
 # DDS domains: each test process (an xdist worker, or the one pytest process) owns a block of
@@ -55,7 +55,7 @@ def watch_solves(monkeypatch, alter=None) -> list:
     """Wraps the planner's convex solve (plan.solve) for one test: returns the list that
     collects (kwargs, answer) of each solve, in order; alter(k, answer), if given, replaces
     the k-th answer (k from 1) before the planner sees it, and that is what is collected."""
-    seen, real = [], plan_module.solve
+    seen, real = [], plan_sequential.solve
 
     def watched(*args, **kwargs):
         answer = real(*args, **kwargs)
@@ -64,7 +64,7 @@ def watch_solves(monkeypatch, alter=None) -> list:
         seen.append((kwargs, answer))
         return answer
 
-    monkeypatch.setattr(plan_module, "solve", watched)
+    monkeypatch.setattr(plan_sequential, "solve", watched)
     return seen
 
 

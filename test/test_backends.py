@@ -14,12 +14,12 @@ import numpy as np
 import pytest
 from conftest import PAPER
 
-from taxi_planner import plan as plan_module
 from taxi_planner.apps.table2 import HEAT_LIMIT_HT, table2_params
 from taxi_planner.compiled import HAVE_NUMBA
 from taxi_planner.errors import InfeasibleError
 from taxi_planner.params import SOLVERS, Params
 from taxi_planner.plan import plan_route
+from taxi_planner.plan import sequential as plan_sequential
 from taxi_planner.route.load import RouteInput
 from taxi_planner.route.reference import ReferenceRoute
 from taxi_planner.solve import conic, problem
@@ -59,7 +59,7 @@ def recorded_solves(route: RouteInput, params: Params, monkeypatch,
     loop's and the diagnosis's), or of the first `count`, solved along the way by the
     reference (so that the problems do not depend on the back ends under test)."""
     calls = []
-    real = plan_module.solve
+    real = plan_sequential.solve
 
     def recording(*args, **kwargs):
         if len(calls) == count:
@@ -68,7 +68,7 @@ def recorded_solves(route: RouteInput, params: Params, monkeypatch,
         return real(*args, **kwargs)
 
     with monkeypatch.context() as patch:
-        patch.setattr(plan_module, "solve", recording)
+        patch.setattr(plan_sequential, "solve", recording)
         patch.setattr("taxi_planner.solve.diagnose.solve", recording)
         try:
             plan_route(route, params.replace("planner", solver=REFERENCE))
@@ -188,8 +188,8 @@ def test_whole_plans_agree(name):
     iterates, so they and the plan depend on the solver's last digits (observed 4.5e-5); and
     a straight line that ends at rest, as the ROS node plans (each plan verified)."""
     for route, params, tol in ((FIRST_TURN, PAPER, 1e-5),
-                               (CORNERS, Params(), plan_module.SEQ_TOL),
-                               (LINE, AT_REST, plan_module.SEQ_TOL)):
+                               (CORNERS, Params(), plan_sequential.SEQ_TOL),
+                               (LINE, AT_REST, plan_sequential.SEQ_TOL)):
         ref = plan_route(route, params.replace("planner", solver=REFERENCE)).summary
         mine = plan_route(route, params.replace("planner", solver=name)).summary
         for key in ("travel_time_s", "fuel_kg"):

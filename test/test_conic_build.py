@@ -16,9 +16,9 @@ from conftest import PAPER
 from ipopt_oracle import ipopt_plan
 from toppra_oracle import toppra_time
 
-from taxi_planner import plan as plan_module
 from taxi_planner.params import Params
 from taxi_planner.plan import plan_route
+from taxi_planner.plan import sequential as plan_sequential
 from taxi_planner.route.load import RouteInput
 from taxi_planner.route.reference import ReferenceRoute
 from taxi_planner.route.schedule import StartState
@@ -102,14 +102,14 @@ def corner_solve():
     """The first solve of the default model (free sideslip, elastic) on a 300 m radius
     corner with a binding heat budget, as plan_route poses it."""
     calls = []
-    real = plan_module.solve
+    real = plan_sequential.solve
 
     def recording(*args, **kwargs):
         calls.append((args, kwargs))
         return real(*args, **kwargs)
 
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(plan_module, "solve", recording)
+        patch.setattr(plan_sequential, "solve", recording)
         plan_route(RouteInput(*CORNER.points(), "corner"),
                    Params().replace("planner", epsilon=0.0, heat_limit=HEAT))
     return calls[0]
@@ -254,13 +254,13 @@ def test_start_state_matches_the_reference(monkeypatch):
     from test_backends import CORNERS, same_optimum
 
     calls = []
-    real = plan_module.solve
+    real = plan_sequential.solve
 
     def recording(*args, **kwargs):
         calls.append((args, kwargs))
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(plan_module, "solve", recording)
+    monkeypatch.setattr(plan_sequential, "solve", recording)
     params = Params().replace("planner", solver="cvxpy")
     plan_route(CORNERS, params, start=StartState(90.0, 5.0, -0.3))
     monkeypatch.undo()

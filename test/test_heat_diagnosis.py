@@ -5,8 +5,8 @@ import dataclasses
 
 import pytest
 
-from taxi_planner import plan as plan_module
 from taxi_planner.apps.cli import main
+from taxi_planner.plan import sequential as plan_sequential
 
 KM = "x,y\n0,0\n400,0\n400,300\n700,300\n"
 
@@ -40,13 +40,13 @@ def fuel_solve_fails(monkeypatch):
     """Clarabel's numerical failure on the fuel objective (seen with epsilon = 0 and an
     infeasible heat budget): the planner's solves at epsilon 0 report solver_error; the
     diagnosis's own solves are left alone."""
-    real = plan_module.solve
+    real = plan_sequential.solve
 
     def failing(grid, effort, params, epsilon, *args, **kwargs):
         sol = real(grid, effort, params, epsilon, *args, **kwargs)
         return dataclasses.replace(sol, status="solver_error") if epsilon == 0 else sol
 
-    monkeypatch.setattr(plan_module, "solve", failing)
+    monkeypatch.setattr(plan_sequential, "solve", failing)
 
 
 def test_solver_error_on_an_infeasible_heat_budget_is_diagnosed(tmp_path, capsys,

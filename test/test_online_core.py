@@ -8,11 +8,11 @@ import json
 import numpy as np
 import pytest
 
-from taxi_planner import plan as plan_module
 from taxi_planner.apps.cli import main
 from taxi_planner.errors import InfeasibleError
 from taxi_planner.params import Params
 from taxi_planner.plan import plan_route, resample, setpoint_arrays
+from taxi_planner.plan import sequential as plan_sequential
 from taxi_planner.route.load import RouteInput, load_route
 from taxi_planner.route.schedule import StartState
 from taxi_planner.solve import problem
@@ -317,13 +317,13 @@ def test_cli_start_state_and_deadline_in_the_plan_json(tmp_path, capsys, unconst
 def _recorded(route: RouteInput, params: Params, monkeypatch) -> list:
     """The (args, kwargs) of every convex solve of planning the route (cvxpy reference)."""
     calls = []
-    real = plan_module.solve
+    real = plan_sequential.solve
 
     def recording(*args, **kwargs):
         calls.append((args, kwargs))
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(plan_module, "solve", recording)
+    monkeypatch.setattr(plan_sequential, "solve", recording)
     plan_route(route, params.replace("planner", solver="cvxpy"))
     monkeypatch.undo()
     return calls

@@ -8,13 +8,14 @@ from conftest import PAPER, watch_solves
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from taxi_planner import plan as plan_module
 from taxi_planner.apps.table2 import HEAT_LIMIT_HT
 from taxi_planner.errors import InfeasibleError, InputError
 from taxi_planner.model import vehicle as model
 from taxi_planner.model.flyability import reversal_rows
 from taxi_planner.params import Params
 from taxi_planner.plan import blended_steering, plan_on_grid, plan_route, resample
+from taxi_planner.plan import route as plan_pipeline
+from taxi_planner.plan import sequential as plan_sequential
 from taxi_planner.route.geometry import SmoothPath, build_grid
 from taxi_planner.route.load import RouteInput
 from taxi_planner.route.prepare import prepare_route
@@ -272,7 +273,7 @@ def test_plan_route_times_the_preparation_and_reports_the_fillets(monkeypatch):
     fillet radius from the prepared route; the start state kept on the plan. On a clock that
     only the preparation advances (by 7 s), both times are 7 s."""
     clock = [1000.0]
-    monkeypatch.setattr(plan_module, "time", SimpleNamespace(perf_counter=lambda: clock[0]))
+    monkeypatch.setattr(plan_pipeline, "time", SimpleNamespace(perf_counter=lambda: clock[0]))
     prepared = []
 
     def prepare(*args):
@@ -280,7 +281,7 @@ def test_plan_route_times_the_preparation_and_reports_the_fillets(monkeypatch):
         clock[0] += 7.0
         return prepared[-1]
 
-    monkeypatch.setattr(plan_module, "prepare_route", prepare)
+    monkeypatch.setattr(plan_pipeline, "prepare_route", prepare)
     start = StartState(s=20.0, speed=2.0, acceleration=0.1)
     plan = plan_route(BEND, PAPER.replace("planner", epsilon=1.0), start=start)
     s = plan.summary
@@ -303,7 +304,7 @@ def test_arrive_by_must_be_a_positive_time(monkeypatch):
     def prepare(route, planner, start, arrive_by):
         raise Prepared(arrive_by)
 
-    monkeypatch.setattr(plan_module, "prepare_route", prepare)
+    monkeypatch.setattr(plan_pipeline, "prepare_route", prepare)
     for bad in (0.0, -1.0, np.inf, np.nan):
         with pytest.raises(InputError, match=r"arrive_by = .* must be positive"):
             plan_route(BEND, Params(), arrive_by=bad)
@@ -320,9 +321,9 @@ def test_temperature_rows_enter_within_the_thermal_margin():
     p = Params()
     mo = p.motor
     rise = mo.temperature_max - mo.ambient_temperature
-    edge = mo.temperature_max - plan_module.THERMAL_MARGIN * rise
+    edge = mo.temperature_max - plan_sequential.THERMAL_MARGIN * rise
     assert edge == pytest.approx(136.5)  # 150 degC, 15 degC ambient
-    near = plan_module._near_thermal_limit
+    near = plan_sequential._near_thermal_limit
     for hot in (edge + 0.01 * rise, mo.temperature_max, mo.temperature_max + 10.0):
         assert near(hot, p)
         assert not near(hot, p.replace("planner", thermal_limit="none"))
@@ -342,7 +343,7 @@ def test_reversal_rows_accumulate_and_report_a_reversal():
     def sol(force, diff):
         return SimpleNamespace(nose_force=force, torque_l=-0.5 * diff, torque_r=0.5 * diff)
 
-    add = plan_module._add_reversal_rows
+    add = plan_sequential._add_reversal_rows
     rows = (set(), set())
     assert add(rows, sol(calm * f_max, calm * t_max), p) is False and rows == (set(), set())
     force_rows = reversal_rows(zigzag * f_max, f_max)
@@ -359,7 +360,7 @@ def test_reversal_rows_accumulate_and_report_a_reversal():
 def test_limit_slack_is_the_largest_of_any_limit():
     """The limit slack that keeps the loop going and makes a plan infeasible: the largest of
     any flyability limit's or deadline's, 0 without any."""
-    slack = plan_module._limit_slack
+    slack = plan_sequential.limit_slack
     assert slack(SimpleNamespace(limit_slack=None)) == 0.0
     assert slack(SimpleNamespace(limit_slack={})) == 0.0
     assert slack(SimpleNamespace(limit_slack={
@@ -371,8 +372,8 @@ def test_limit_slack_is_the_largest_of_any_limit():
 def test_an_infeasible_answer_is_diagnosed_by_its_deadline_if_it_has_one(monkeypatch, status):
     """_accept's dispatch: an infeasible answer (either status) on a grid with a deadline gets
     the deadline's diagnosis (the earliest arrival), one without a deadline the limits' one."""
-    monkeypatch.setattr(plan_module, "_deadline_diagnosis", lambda *_: "the deadline's")
-    monkeypatch.setattr(plan_module, "diagnose_infeasible", lambda *_: "the limits'")
+    monkeypatch.setattr(plan_pipeline, "_deadline_diagnosis", lambda *_: "the deadline's")
+    monkeypatch.setattr(plan_pipeline, "diagnose_infeasible", lambda *_: "the limits'")
     grid = build_grid(SmoothPath([0.0, 100.0, 200.0], [0.0, 0.0, 0.0]), Params().planner)
     deadline = np.full(grid.n_points, np.nan)
     deadline[-1] = 60.0
@@ -380,22 +381,22 @@ def test_an_infeasible_answer_is_diagnosed_by_its_deadline_if_it_has_one(monkeyp
     for g, why in ((dataclasses.replace(grid, deadline=deadline), "the deadline's"),
                    (grid, "the limits'")):
         with pytest.raises(InfeasibleError, match=f"^{why}$"):
-            plan_module._accept(g, Params(), None, sol, None, None)
+            plan_pipeline._accept(g, Params(), None, sol, None, None)
 
 
 def test_plan_on_grid_reports_the_solvers_own_times_and_no_warm_start(monkeypatch):
     """A cold plan's solve and build times are its solve's own (nothing added), and it has no
     warm start and no fallback reason; a plan of the paper's one-solve model given a seed
     (power line) says there is nothing to warm-start."""
-    solved, real = [], plan_module.solve_sequential
+    solved, real = [], plan_pipeline.solve_sequential
 
     def spy(*args):
         solved.append(real(*args))
         return solved[-1]
 
-    monkeypatch.setattr(plan_module, "solve_sequential", spy)
+    monkeypatch.setattr(plan_pipeline, "solve_sequential", spy)
     plan = plan_route(BEND, PAPER)
-    sol = solved[0][0]
+    sol = solved[0].solution
     assert len(solved) == 1
     assert plan.summary["solve_time_s"] == sol.solve_time
     assert plan.summary["build_time_s"] == sol.setup_time
@@ -415,11 +416,11 @@ def test_a_failed_sideslip_step_is_retried_with_a_halved_trust_region(monkeypatc
         new, status="solver_error") if k <= 2 else new)
     plan = plan_route(BEND, Params())
     trusts = [kwargs["beta_trust"] for kwargs, _ in solves]
-    full = plan_module.BETA_TRUST
+    full = plan_sequential.BETA_TRUST
     assert trusts[:5] == [full, full / 2, full / 4, full / 2, full]
     assert set(trusts[4:]) == {full}
     assert plan.summary["iterations"] == len(trusts)
-    assert plan.summary["solver_status"] in plan_module.SOLVED
+    assert plan.summary["solver_status"] in plan_sequential.SOLVED
 
 
 def test_the_loop_reports_its_last_sideslip_change(monkeypatch):
@@ -438,7 +439,7 @@ def test_a_warm_loop_that_does_not_settle_falls_back_to_a_cold_start(monkeypatch
     """With a budget of one solve, a warm start (from a plan with the full torque, for the
     motors derated to 0.8) cannot settle: the plan is the cold loop's, and says why."""
     plan = plan_route(BEND, PAPER)
-    monkeypatch.setattr(plan_module, "SEQ_MAX_ITER", 1)
+    monkeypatch.setattr(plan_sequential, "SEQ_MAX_ITER", 1)
     derated = PAPER.replace("motor", torque_max=0.8 * PAPER.motor.torque_max)
     again = plan_on_grid(plan.grid, derated, warm=plan)
     assert again.summary["warm_start"] is False
@@ -464,7 +465,7 @@ def test_an_iterate_that_needs_limit_slack_does_not_settle_the_loop(monkeypatch)
     (-1.0, 0.5),  # a two-cycle: relaxation 1/2 lands on the fixed point
     (-0.5, 1 / 1.5),  # in between: 1 / (1 - lambda)
     (0.8, 1.0),  # a slow monotone map: at most 1, never over-relaxed
-    (-3.0, plan_module.RELAXATION),  # at least RELAXATION
+    (-3.0, plan_sequential.RELAXATION),  # at least RELAXATION
 ])
 def test_aitken_relaxation_on_a_linear_map(eigenvalue, expected):
     """plan._aitken on x -> x* + lambda (x - x*): after two relaxed steps its factor is
@@ -475,11 +476,11 @@ def test_aitken_relaxation_on_a_linear_map(eigenvalue, expected):
     def step(x):  # the solution's step from the linearisation point x
         return fixed + eigenvalue * (x - fixed) - x
 
-    assert plan_module._aitken(1.0, step(np.zeros(3)), None) == plan_module.RELAXATION
+    assert plan_sequential._aitken(1.0, step(np.zeros(3)), None) == plan_sequential.RELAXATION
     x, w, last = np.zeros(3), 1.0, None
     for _ in range(2):
         r = step(x)
-        w = 1.0 if last is None else plan_module._aitken(w, r, last)
+        w = 1.0 if last is None else plan_sequential._aitken(w, r, last)
         x, last = x + w * r, r
     assert w == pytest.approx(expected, rel=1e-9)
 
@@ -488,8 +489,8 @@ def test_aitken_carries_the_previous_factor():
     """w_k = -w_k-1 r_k-1 . (r_k - r_k-1) / |r_k - r_k-1|^2, by hand: w_k-1 = 0.6,
     r_k-1 = (1, 0), r_k = (0.2, 0.1) give 0.6 * 0.8 / 0.65; no change of step, RELAXATION."""
     last, step = np.array([1.0, 0.0]), np.array([0.2, 0.1])
-    assert plan_module._aitken(0.6, step, last) == pytest.approx(0.6 * 0.8 / 0.65, rel=1e-12)
-    assert plan_module._aitken(0.6, last, last) == plan_module.RELAXATION
+    assert plan_sequential._aitken(0.6, step, last) == pytest.approx(0.6 * 0.8 / 0.65, rel=1e-12)
+    assert plan_sequential._aitken(0.6, last, last) == plan_sequential.RELAXATION
 
 
 def test_the_relaxation_is_judged_on_the_sideslip_steps():
@@ -499,7 +500,7 @@ def test_the_relaxation_is_judged_on_the_sideslip_steps():
     sol = SimpleNamespace(b=np.array([4.0, 9.0]), a=np.array([0.5]), beta=np.array([0.01, 0.03]))
     grid = SimpleNamespace(speed_limit=np.array([2.0, 4.0]))
     b_lin, a_hat, beta_lin = np.array([1.0, 1.0]), np.array([0.0]), np.array([0.0, 0.01])
-    np.testing.assert_allclose(plan_module._lin_step(sol, b_lin, a_hat, beta_lin, grid),
-                               np.array([0.01, 0.02]) / plan_module.BETA_TRUST)
-    np.testing.assert_allclose(plan_module._lin_step(sol, b_lin, a_hat, None, grid),
+    np.testing.assert_allclose(plan_sequential._lin_step(sol, b_lin, a_hat, beta_lin, grid),
+                               np.array([0.01, 0.02]) / plan_sequential.BETA_TRUST)
+    np.testing.assert_allclose(plan_sequential._lin_step(sol, b_lin, a_hat, None, grid),
                                [3.0 / 16, 8.0 / 16, 0.5])

@@ -23,7 +23,7 @@ from taxi_planner.plan import plan_route
 from taxi_planner.route.load import RouteInput
 from taxi_planner.solve import backends, problem, reach
 from taxi_planner.solve.backends import backend
-from taxi_planner.solve.problem import LimitRows
+from taxi_planner.solve.problem import LimitRows, TimeTangent
 
 # Table II's time-optimal setup T (power line, eq. 28) and the paper model with the exact
 # power limit (12), whose sequential loop poses the tangents of (12) from its second solve;
@@ -296,7 +296,8 @@ def test_flyability_limit_rows_are_refused(t_calls):
     args, kwargs = t_calls["reference T"]
     grid, effort, params = args[:3]
     n = grid.n_points
-    tangent = (np.ones(n - 1), np.zeros(n - 1), np.zeros(n - 1), np.ones(n))
+    tangent = TimeTangent(dt=np.ones(n - 1), slope_start=np.zeros(n - 1),
+                          slope_end=np.zeros(n - 1), b=np.ones(n))
     rated = {**kwargs, "limits": LimitRows(dt_tangent=tangent)}
     assert reach.solve(grid, effort, params, *args[3:], **rated).status == "optimal"
     for section, key in (("planner", "jerk_max"), ("aircraft", "steering_rate_max")):

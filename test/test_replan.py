@@ -1,4 +1,4 @@
-"""taxi_planner.replan (when and from where the node replans) and the route Path's deadlines
+"""taxi_planner.plan.replan (when and from where the node replans) and the route Path's deadlines
 and stops (ros.convert.path_to_route), without DDS."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from nav_msgs.msg import Path
 from taxi_planner.errors import InputError
 from taxi_planner.params import Params
 from taxi_planner.plan import plan_route
-from taxi_planner.replan import (
+from taxi_planner.plan.replan import (
     Tolerances,
     along_track,
     planned_s,

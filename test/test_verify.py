@@ -19,10 +19,11 @@ import pytest
 from conftest import PAPER
 from test_small_routes import HEAT, SHORT
 
-from taxi_planner import plan as plan_module
 from taxi_planner.errors import VerificationError
 from taxi_planner.model.flyability import step_rates
 from taxi_planner.params import Params
+from taxi_planner.plan import route as plan_pipeline
+from taxi_planner.plan import verify as plan_verify
 from taxi_planner.route.load import RouteInput
 
 
@@ -37,12 +38,12 @@ def answers():
         seen.append((plan, sol))
         return verify(plan, sol, start_acceleration)
 
-    verify = plan_module.verify
+    verify = plan_verify.verify
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(plan_module, "verify", spy)
-        line = plan_module.plan_route(route, PAPER.replace(
+        mp.setattr(plan_pipeline, "verify", spy)
+        line = plan_pipeline.plan_route(route, PAPER.replace(
             "planner", power_model="line", epsilon=0.0, heat_limit=HEAT))
-        full = plan_module.plan_route(route, Params())
+        full = plan_pipeline.plan_route(route, Params())
     return {"line": seen[0], "full": seen[-1], "plans": (line, full)}
 
 
@@ -58,18 +59,18 @@ def changed(plan, **arrays):
 
 def refused(plan, sol, match, start_acceleration=None):
     with pytest.raises(VerificationError, match=match):
-        plan_module.verify(plan, sol, start_acceleration)
+        plan_verify.verify(plan, sol, start_acceleration)
 
 
 @pytest.mark.parametrize("which", ["line", "full"])
 def test_the_solved_answers_pass(answers, which):
     plan, sol = answers[which]
     assert plan is answers["plans"][0 if which == "line" else 1]
-    plan_module.verify(plan, sol)
+    plan_verify.verify(plan, sol)
     # both at the nose-gear bound (the paper model's at an interval's end speed), the default
     # one at the torque bound (11) as well: a tighter check would refuse them
     mo, ac = plan.params.motor, plan.params.aircraft
-    assert np.abs(plan_module.bounded_nose_forces(plan)).max() == pytest.approx(
+    assert np.abs(plan_verify.bounded_nose_forces(plan)).max() == pytest.approx(
         ac.nose_force_max, rel=1e-4)
     if which == "full":
         tq = np.maximum(np.abs(plan.torque_left), np.abs(plan.torque_right))
@@ -88,7 +89,7 @@ def test_time_fuel_and_heat_against_the_solvers(answers):
     h_l, h_r = sol.heat
     refused(plan, dataclasses.replace(sol, heat=(h_l * 0.99, h_r)), "heat left .* vs solver")
     refused(plan, dataclasses.replace(sol, heat=(h_l, h_r * 0.99)), "heat right .* vs solver")
-    plan_module.verify(plan, dataclasses.replace(sol, heat=(h_l * 1.01, h_r * 1.01)))
+    plan_verify.verify(plan, dataclasses.replace(sol, heat=(h_l * 1.01, h_r * 1.01)))
     # the budget itself
     over = dataclasses.replace(plan, heat_limit=plan.summary["heat_left"] / 1.01)
     refused(over, sol, "heat left .* exceeds limit")
@@ -100,7 +101,7 @@ def test_time_fuel_and_heat_against_the_solvers(answers):
 def test_equations_of_motion(answers, which):
     plan, sol = answers[which]
     m_g = plan.params.aircraft.mass * plan.params.aircraft.gravity
-    tol = plan_module.RESIDUAL_TOL[plan.cornering_model] * m_g
+    tol = plan_verify.RESIDUAL_TOL[plan.cornering_model] * m_g
     r_r = plan.params.aircraft.wheel_radius
     j = plan.grid.n_points // 3
 
@@ -131,22 +132,22 @@ def test_bounds(answers):
     assert below[j] < 0.95 * mo.torque_max
 
     def over_the_line(x):
-        x[j] = below[j] + 20 * plan_module.BOUND_TOL * mo.torque_max
+        x[j] = below[j] + 20 * plan_verify.BOUND_TOL * mo.torque_max
 
     refused(changed(plan, torque_right=over_the_line), sol, r"power line \(28\) violated")
 
     def over_t_max(x):
-        x[j] = -mo.torque_max * (1 + 20 * plan_module.BOUND_TOL)
+        x[j] = -mo.torque_max * (1 + 20 * plan_verify.BOUND_TOL)
 
     refused(changed(plan, torque_left=over_t_max), sol, r"torque bound \(11\) violated")
 
     def over_f_max(x):
-        x[j] = ac.nose_force_max * (1 + 20 * plan_module.BOUND_TOL)
+        x[j] = ac.nose_force_max * (1 + 20 * plan_verify.BOUND_TOL)
 
     refused(changed(plan, nose_gear_force=over_f_max), sol, "nose-gear force bound violated")
     k = int(np.argmax(plan.v))
     limit = plan.grid.speed_limit.copy()
-    limit[k] = plan.v[k] * (1 - 20 * plan_module.BOUND_TOL)
+    limit[k] = plan.v[k] * (1 - 20 * plan_verify.BOUND_TOL)
     refused(dataclasses.replace(plan, grid=dataclasses.replace(plan.grid, speed_limit=limit)),
             sol, r"speed limit \(34\) violated")
     # the exact power (12), on the plan that plans with it
@@ -165,13 +166,13 @@ def test_flyability_limits(answers):
     rise = mo.temperature_max - mo.ambient_temperature
 
     def hot(x):
-        x[j] = mo.temperature_max + 3 * plan_module.LIMIT_TOL * rise
+        x[j] = mo.temperature_max + 3 * plan_verify.LIMIT_TOL * rise
 
     refused(changed(plan, temperature_right=hot), sol, "motor temperature")
     refused(changed(plan, temperature_left=hot), sol, "motor temperature")
 
     def steer(x):
-        x[j] = -ac.steering_angle_max * (1 + 3 * plan_module.LIMIT_TOL)
+        x[j] = -ac.steering_angle_max * (1 + 3 * plan_verify.LIMIT_TOL)
 
     refused(changed(plan, steering_angle=steer), sol, "steering angle")
     # a step of the steering angle between two intervals, within the angle's bound
@@ -190,11 +191,11 @@ def test_flyability_limits(answers):
     refused(changed(plan, a=jolt), sol, "jerk")
     # the start state's acceleration, held within the jerk limit on the first interval
     first = pl.jerk_max * (plan.t[1] - plan.t[0]) / 2
-    plan_module.verify(plan, sol, float(plan.a[0]) + 0.9 * first)
+    plan_verify.verify(plan, sol, float(plan.a[0]) + 0.9 * first)
     refused(plan, sol, "first acceleration", float(plan.a[0]) + 1.1 * first)
     refused(plan, sol, "first acceleration", float(plan.a[0]) - 1.1 * first)
     # inside the verification tolerance past the bound: accepted, as every limit is
-    plan_module.verify(plan, sol, float(plan.a[0]) + first * (1 + plan_module.LIMIT_TOL / 2))
+    plan_verify.verify(plan, sol, float(plan.a[0]) + first * (1 + plan_verify.LIMIT_TOL / 2))
     # the first interval's acceleration is the one held to the start's, not the second's
     start = float(plan.a[0]) + 1.1 * first
 
@@ -210,7 +211,7 @@ def test_deadlines_and_stops(answers):
     deadline = np.full(g.n_points, np.nan)
     k = g.n_points // 2
     deadline[k] = plan.t[k] * (1 + 1e-5)  # met (within REL_TOL: 1e-4)
-    plan_module.verify(dataclasses.replace(plan, grid=dataclasses.replace(g, deadline=deadline)),
+    plan_verify.verify(dataclasses.replace(plan, grid=dataclasses.replace(g, deadline=deadline)),
                        sol)
     deadline[k] = plan.t[k] * (1 - 1e-3)
     refused(dataclasses.replace(plan, grid=dataclasses.replace(g, deadline=deadline)), sol,
@@ -230,15 +231,15 @@ def test_tolerance_bands_of_the_checks(answers):
     stop's and eq. (18)'s 1e-6 v_max^2, the speed limit's BOUND_TOL)."""
     plan, sol = answers["line"]
     g = plan.grid
-    plan_module.verify(plan, dataclasses.replace(sol, drive_fuel=sol.drive_fuel * (1 + 5e-4)))
+    plan_verify.verify(plan, dataclasses.replace(sol, drive_fuel=sol.drive_fuel * (1 + 5e-4)))
     # a plan that hardly drives: 5e-7 against 1e-6 kg is 50 % apart, within the 1e-6 kg floor
     coast = dataclasses.replace(plan, summary={**plan.summary, "fuel_drive_kg": 5e-7})
-    plan_module.verify(coast, dataclasses.replace(sol, drive_fuel=1e-6))
+    plan_verify.verify(coast, dataclasses.replace(sol, drive_fuel=1e-6))
     refused(coast, dataclasses.replace(sol, drive_fuel=2e-6), "drive fuel")
     # the plan's heat above the solver's epigraph value, but within 1e-3 of it
     h_l, h_r = sol.heat
     mine = (plan.summary["heat_left"], plan.summary["heat_right"])
-    plan_module.verify(plan, dataclasses.replace(
+    plan_verify.verify(plan, dataclasses.replace(
         sol, heat=(mine[0] * (1 - 5e-4), mine[1] * (1 - 5e-4))))
     # the solver's speed at a hold-short stop: 1e-6 v_max^2 (2.4e-4 m^2/s^2 here)
     tol = 1e-6 * g.speed_limit.max() ** 2
@@ -254,13 +255,13 @@ def test_tolerance_bands_of_the_checks(answers):
         out[k] = b
         return dataclasses.replace(sol, b=out)
 
-    plan_module.verify(stop, at_stop(0.5 * tol))
+    plan_verify.verify(stop, at_stop(0.5 * tol))
     refused(stop, at_stop(2 * tol), "not zero at a hold-short stop")
     # the speed limit: BOUND_TOL relative
     j = int(np.argmax(plan.v))
     limit = g.speed_limit.copy()
-    limit[j] = plan.v[j] / (1 + 0.5 * plan_module.BOUND_TOL)
-    plan_module.verify(dataclasses.replace(plan, grid=dataclasses.replace(g, speed_limit=limit)),
+    limit[j] = plan.v[j] / (1 + 0.5 * plan_verify.BOUND_TOL)
+    plan_verify.verify(dataclasses.replace(plan, grid=dataclasses.replace(g, speed_limit=limit)),
                        sol)
     # eq. (18), on the sideslip plan (its residual tolerance of eqs. (23)-(25) is looser than
     # the paper model's, which a change of v^2 at a straight node stays well inside)
@@ -276,7 +277,7 @@ def test_tolerance_bands_of_the_checks(answers):
             v[j] = np.sqrt(v[j] ** 2 + db)
         return change
 
-    plan_module.verify(changed(plan, v=faster_by(0.5 * tol)), sol)
+    plan_verify.verify(changed(plan, v=faster_by(0.5 * tol)), sol)
     refused(changed(plan, v=faster_by(2 * tol)), sol, r"eq\. \(18\) residual")
 
 
@@ -308,10 +309,10 @@ def test_power_line_at_the_faster_end(answers):
     line = mo.torque_max - mo.power_slope * (plan.v**2 - mo.power_knee)
     gap = np.where(line[:-1] < 0.95 * mo.torque_max, line[1:] - line[:-1], -np.inf)
     j = int(np.argmax(gap))  # a braking interval whose start is well below its end
-    assert gap[j] > 100 * plan_module.BOUND_TOL * mo.torque_max
+    assert gap[j] > 100 * plan_verify.BOUND_TOL * mo.torque_max
 
     def over_the_start(x):
-        x[j] = -(line[j] + 20 * plan_module.BOUND_TOL * mo.torque_max)
+        x[j] = -(line[j] + 20 * plan_verify.BOUND_TOL * mo.torque_max)
 
     refused(changed(plan, torque_left=over_the_start), sol, r"power line \(28\) violated")
 
@@ -367,14 +368,14 @@ def test_post_process_reports_reversals_dwell_and_waiting(answers):
     the stops' dwell, and the APU fuel of waiting for a slot (epsilon < 1 only)."""
     plan, sol = answers["full"]
     g, params = plan.grid, plan.params
-    again = plan_module._post_process(g, params, plan.slip, sol)
+    again = plan_verify.post_process(g, params, plan.slip, sol)
     np.testing.assert_array_equal(again.v, plan.v)
     j = g.n_points // 2
     zig = np.zeros(g.n_points - 1)
     zig[j] = 1.0  # a step up and back at interval j: one reversal
 
     def counts(**changes):
-        return plan_module._post_process(g, params, plan.slip, dataclasses.replace(
+        return plan_verify.post_process(g, params, plan.slip, dataclasses.replace(
             sol, **changes)).summary["reversals"]
 
     bump = 0.3 * params.motor.torque_max * zig
@@ -387,7 +388,7 @@ def test_post_process_reports_reversals_dwell_and_waiting(answers):
     assert "dwell_total_s" not in again.summary
     dwell = np.zeros(g.n_points)
     dwell[[j, j + 10]] = (20.0, 7.5)
-    stops = plan_module._post_process(dataclasses.replace(g, dwell=dwell), params, plan.slip,
+    stops = plan_verify.post_process(dataclasses.replace(g, dwell=dwell), params, plan.slip,
                                       sol).summary
     assert stops["dwell_total_s"] == 27.5
     # a slot at the end, 30 s after the arrival
@@ -395,12 +396,12 @@ def test_post_process_reports_reversals_dwell_and_waiting(answers):
     deadline[-1] = plan.t[-1] + 30.0
     slot = dataclasses.replace(g, deadline=deadline)
     assert params.planner.epsilon < 1
-    waiting = plan_module._post_process(slot, params, plan.slip, sol).summary
+    waiting = plan_verify.post_process(slot, params, plan.slip, sol).summary
     assert waiting["deadline_slack_s"] == [pytest.approx(30.0)]
     assert waiting["idle_fuel_waiting_kg"] == pytest.approx(params.apu.idle_fuel_flow * 30.0)
     assert waiting["idle_fuel_waiting_kg"] > 0
     time_optimal = params.replace("planner", epsilon=1.0)
-    summary = plan_module._post_process(slot, time_optimal, plan.slip, sol).summary
+    summary = plan_verify.post_process(slot, time_optimal, plan.slip, sol).summary
     assert summary["deadline_slack_s"] == [pytest.approx(30.0)]
     assert "idle_fuel_waiting_kg" not in summary
 
@@ -412,7 +413,7 @@ def test_exact_limits_recompute_the_plans_quantities(answers):
     first and last interval (0.1 m/s at either end) included. The plan's node rates are 0 at
     the first and last node."""
     plan, sol = answers["full"]
-    q = plan_module.exact_limits(plan.grid, plan.params, sol, plan.slip)
+    q = plan_verify.exact_limits(plan.grid, plan.params, sol, plan.slip)
     dt = np.diff(plan.t)  # no stop on this route: the interval times
     assert plan.v[0] < 1.0 and plan.v[-1] < 1.0
     np.testing.assert_allclose(
@@ -431,7 +432,7 @@ def test_limit_problems_tolerances_and_messages():
     the jerk (in either direction); the message names the limit and its unit."""
     p = Params()
     mo, ac, pl = p.motor, p.aircraft, p.planner
-    tol = plan_module.LIMIT_TOL
+    tol = plan_verify.LIMIT_TOL
     rise = mo.temperature_max - mo.ambient_temperature
 
     def q(temperature=mo.ambient_temperature, angle=0.0, rate=0.0, jerk=0.0):
@@ -439,7 +440,7 @@ def test_limit_problems_tolerances_and_messages():
                 "steering_angle": np.array([0.0, angle]), "steering_rate": np.array([rate]),
                 "jerk": np.array([-0.5 * jerk, jerk])}
 
-    problems = plan_module.limit_problems
+    problems = plan_verify.limit_problems
     bounds = (ac.steering_angle_max, ac.steering_rate_max, pl.jerk_max)
     assert problems(q(), p) == []
     assert problems(q(mo.temperature_max, *bounds), p) == []  # at the limits
@@ -463,7 +464,7 @@ def test_close_is_relative_and_symmetric():
     """verify's comparison of its recomputed values with the solver's: relative to the larger
     of the two (the same whichever is passed first), at any scale, and two values within
     1e-12 of zero are close."""
-    close, rel = plan_module._close, plan_module.REL_TOL
+    close, rel = plan_verify._close, plan_verify.REL_TOL
     for scale in (1e-6, 1.0, 1e6):
         for a, b in ((scale, scale * (1 + 1.00005 * rel)), (scale, scale * (1 - 0.99995 * rel))):
             assert close(a, b) and close(b, a)

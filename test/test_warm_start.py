@@ -19,12 +19,14 @@ import pytest
 from conftest import watch_solves
 from test_online_core import ROUTE, X, Y
 
-from taxi_planner import plan as plan_module
 from taxi_planner.params import Params
 from taxi_planner.plan import plan_route
+from taxi_planner.plan import route as plan_pipeline
+from taxi_planner.plan import sequential as plan_sequential
+from taxi_planner.plan import verify as plan_verify
+from taxi_planner.plan.warm import rows_at_s, seed_from_plan
 from taxi_planner.route.load import RouteInput
 from taxi_planner.route.schedule import StartState
-from taxi_planner.warm import rows_at_s, seed_from_plan
 
 RTOL = 2e-3  # warm vs cold replan, same params
 RTOL_PARAMS = 6e-3  # warm from a plan with other params (torque_max * 0.8) vs cold
@@ -82,9 +84,9 @@ def test_a_plan_seeded_with_itself_is_a_fixed_point(replans):
     again = plan_route(ROUTE, Params(), start=start, warm=cold)
     assert again.summary["warm_start"] is True
     assert again.summary["iterations"] == 2
-    assert again.summary["objective_change"] < plan_module.SEQ_TOL
+    assert again.summary["objective_change"] < plan_sequential.SEQ_TOL
     for key in ("travel_time_s", "fuel_kg"):
-        assert again.summary[key] == pytest.approx(cold.summary[key], rel=plan_module.SEQ_TOL)
+        assert again.summary[key] == pytest.approx(cold.summary[key], rel=plan_sequential.SEQ_TOL)
     np.testing.assert_allclose(again.v, cold.v, atol=1e-2)
 
 
@@ -127,7 +129,7 @@ def test_a_seed_that_fails_falls_back_to_a_cold_start(base, replans, monkeypatch
         seed = seed_from_plan(previous, grid)
         return dataclasses.replace(seed, beta=np.full(grid.n_points, np.nan))
 
-    monkeypatch.setattr(plan_module, "seed_from_plan", broken)
+    monkeypatch.setattr(plan_pipeline, "seed_from_plan", broken)
     watched = watch_solves(monkeypatch, lambda k, new: dataclasses.replace(  # the warm attempt's
         new, solve_time=new.solve_time + 100.0, setup_time=new.setup_time + 1000.0)
         if k == 1 else new)
@@ -210,7 +212,7 @@ def test_warm_replan_keeps_the_start_states_acceleration(base):
         assert plan.summary["warm_start"] is (warm is not None)
         allowed = jerk * (plan.t[1] - plan.t[0]) / 2
         assert abs(base.a[k] - start.acceleration) > 2 * allowed
-        assert abs(plan.a[0] - start.acceleration) <= allowed * (1 + plan_module.LIMIT_TOL)
+        assert abs(plan.a[0] - start.acceleration) <= allowed * (1 + plan_verify.LIMIT_TOL)
 
 
 def test_seed_speeds_within_the_limits_and_the_boundary_speeds(base):
@@ -224,10 +226,10 @@ def test_seed_speeds_within_the_limits_and_the_boundary_speeds(base):
     params = Params().replace("planner", start_speed=2.0, end_speed=3.0)
     cap = g.speed_limit**2
     b = np.linspace(-1.0, 1.5, g.n_points) * cap.max()
-    out = plan_module._seed_speeds(grid, params, b.copy())
+    out = plan_sequential._seed_speeds(grid, params, b.copy())
     assert out[0] == 4.0 and out[-1] == 9.0 and out[m] == 0.0
     assert np.all(out >= 0.0) and np.all(out <= cap)
-    ramp = 2 * plan_module.START_ACCELERATION * np.abs(g.s - g.s[m])
+    ramp = 2 * plan_sequential.START_ACCELERATION * np.abs(g.s - g.s[m])
     inner = np.arange(1, g.n_points - 1)
     np.testing.assert_array_equal(out[inner], np.minimum(np.clip(b, 0.0, cap), ramp)[inner])
     assert np.any((b[inner] > 0) & (b[inner] < 1.0) & (ramp[inner] > 1.0))

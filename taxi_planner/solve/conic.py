@@ -330,7 +330,8 @@ def build(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
                          - (mo.heat_coefficient * heat_scale / span * gain * ds) * g,
                          1 + rise - theta)
     if limits.dt_tangent is not None and m > 1:
-        dt0, g_lo, g_hi, b_hat = limits.dt_tangent
+        tangent = limits.dt_tangent
+        dt0, g_lo, g_hi, b_hat = tangent.dt, tangent.slope_start, tangent.slope_end, tangent.b
         # the time between neighbouring intervals' midpoints, (dt_k + dt_k+1) / 2, by the
         # tangent of the interval times (a lower bound, so every rate bound below is
         # conservative), as a fraction of its value at b_hat
@@ -344,7 +345,9 @@ def build(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
             cones.abs_le((a[:1] - limits.start_acceleration) / (pl.jerk_max * dt0[0] / 2),
                          dt_tan[:1] / dt0[0] + slack("start_jerk", 1))
     if limits.steering is not None:
-        delta0, d_force, d_beta, d_dbeta, force0, beta0, dbeta0 = limits.steering
+        st = limits.steering
+        delta0, d_force, d_beta, d_dbeta = st.angle, st.d_force, st.d_beta, st.d_dbeta
+        force0, beta0, dbeta0 = st.force, st.beta, st.dbeta
         delta = delta0 + d_force * (f_ref * f - force0)  # eq. (4) linearised
         if free:
             delta = delta + d_beta * (beta_mid - beta0) + d_dbeta * (dbeta - dbeta0)

@@ -36,15 +36,40 @@ DEADLINE_WEIGHT = 1e3  # the same per unit of deadline slack (of the deadline)
 
 
 @dataclass(frozen=True)
+class TimeTangent:
+    """The tangent of the interval times at node speeds b (m^2/s^2; model.interval_time_tangent):
+    dt (s per interval) at b, and its slopes in the interval's start and end node's b
+    (s^3/m^2): dt + slope_start (b_i - b[i]) + slope_end (b_i+1 - b[i+1]) <= the true time."""
+
+    dt: np.ndarray
+    slope_start: np.ndarray
+    slope_end: np.ndarray
+    b: np.ndarray
+
+
+@dataclass(frozen=True)
+class SteeringRows:
+    """Eq. (4) linearised per interval (model.steering_slopes) at the nose force `force` (N),
+    the sideslip beta (rad) and its derivative dbeta (rad/m): the angle there (rad) and its
+    slopes in the force (rad/N), beta (rad/rad) and beta' (rad m/rad)."""
+
+    angle: np.ndarray
+    d_force: np.ndarray
+    d_beta: np.ndarray
+    d_dbeta: np.ndarray
+    force: np.ndarray
+    beta: np.ndarray
+    dbeta: np.ndarray
+
+
+@dataclass(frozen=True)
 class LimitRows:
-    """The flyability limits, linearised at the previous iterate (plan.solve_sequential).
+    """The flyability limits, linearised at the previous iterate (plan.sequential).
 
     thermal: (decay, gain) per interval of eq. (13) at the previous interval times
       (model.cooling_factors), or None for no temperature limit.
-    dt_tangent: (dt0, g_lo, g_hi, b_hat), the tangent of the interval times at b_hat
-      (model.interval_time_tangent); needed by the rate limits.
-    steering: (delta0, d_force, d_beta, d_dbeta, force0, beta0, dbeta0), eq. (4) linearised
-      (model.steering_slopes), or None without steering limits.
+    dt_tangent: the tangent of the interval times (TimeTangent); needed by the rate limits.
+    steering: eq. (4) linearised (SteeringRows), or None without steering limits.
     reversal: ((steps, directions) of F_yf, (steps, directions) of T_r - T_l), the rows
       d (x_k+1 - x_k) >= -10 % of the bound against reversals (model.flyability.reversal_rows,
       collected by the sequential loop), or None.
@@ -55,8 +80,8 @@ class LimitRows:
     """
 
     thermal: tuple | None = None
-    dt_tangent: tuple | None = None
-    steering: tuple | None = None
+    dt_tangent: TimeTangent | None = None
+    steering: SteeringRows | None = None
     reversal: tuple | None = None
     start_acceleration: float | None = None
 

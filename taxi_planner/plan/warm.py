@@ -1,7 +1,7 @@
 """A previous plan as the first linearisation point of the sequential loop (warm start).
 
-A replan of the rest of a route (plan.plan_route with `warm`) starts the sequential convex
-loop (plan.solve_sequential) from the previous plan instead of the cold first guess: its
+A replan of the rest of a route (route.plan_route with `warm`) starts the sequential convex
+loop (sequential.solve_sequential) from the previous plan instead of the cold first guess: its
 node speeds b (the power tangents of eq. (12) and the interval-time tangents of the limit
 rows; the accelerations follow from b by eq. (18)), sideslip beta (the trust region's centre
 and the main-gear linearisation), nose-gear force (the steering angle (4) linearisation),
@@ -18,8 +18,8 @@ from typing import Protocol
 
 import numpy as np
 
-from .route.geometry import Grid
-from .route.operators import midpoints
+from ..route.geometry import Grid
+from ..route.operators import midpoints
 
 SAME_NODE = 1e-6  # m: a reversal row maps onto a new node this close to its old one
 # m: a previous plan is of the same route if its path is this close to the new grid's at the
@@ -48,7 +48,7 @@ class PreviousPlan(Protocol):
 class Seed:
     """The sequential loop's first linearisation point on a grid, SI units.
 
-    b: m^2/s^2 per node, as mapped (plan.solve_sequential clips it to the grid's limits and
+    b: m^2/s^2 per node, as mapped (sequential.solve_sequential clips it to the grid's limits and
     boundary conditions); beta: rad per node; nose_force: N per interval; hottest: degC, the
     previous plan's hottest motor temperature over the new grid's nodes (the temperature
     rows are on from the first solve if it came close to the limit); reversal: the rows

@@ -1,4 +1,4 @@
-"""When and from where to replan a route that is being driven (issue 10; plain numpy).
+"""When and from where to replan a route that is being driven (plain numpy).
 
 The planner node measures the aircraft (odometry: x, y, speed) against the plan it serves,
 whose time 0 is its start stamp. A replan is due when the aircraft is more than
@@ -14,8 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .plan import Plan
-from .route.schedule import StartState
+from ..route.schedule import StartState
+from .record import Plan
 
 MOVING = 0.5  # m/s: below this the start acceleration is left free (from rest, or nearly)
 STANDING = 0.05  # m/s: slower is standing still
