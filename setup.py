@@ -28,9 +28,9 @@ setup(
     extras_require={
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
         "test": ["pytest", "pytest-xdist", "hypothesis", "toppra", "casadi", "mutmut", "ruff",
-                 "import-linter"],
+                 "import-linter", "mypy"],
         "batch": ["ray", "pyarrow"],
-        "fast": ["numba"],  # compiled kernels: the ipm back end, the scalar recurrences
+        "fast": ["numba"],  # compiled scalar recurrences (the sideslip design, eq. (13))
     },
     zip_safe=True,
     maintainer="taxi_planner developers",

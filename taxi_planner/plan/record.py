@@ -73,7 +73,7 @@ class Plan:
     def to_dict(self) -> dict:
         """The plan JSON of the CLI contract."""
         g = self.grid
-        objective = {"epsilon": self.epsilon, "heat_limit": self.heat_limit}
+        objective: dict[str, object] = {"epsilon": self.epsilon, "heat_limit": self.heat_limit}
         if g.deadline is not None:
             objective["deadlines"] = [{"s_m": float(g.s[k]), "arrive_by_s": float(g.deadline[k])}
                                       for k in g.deadline_nodes]

@@ -87,8 +87,8 @@ def _accept(grid: Grid, params: Params, start_acceleration: float | None, sol: S
             slip: model.Sideslip, effort: model.EffortMap) -> Plan:
     """The verified plan of the sequential loop's answer, or the error that says why there
     is none (with a diagnosis where the problem is infeasible)."""
-    late = sol.status in SOLVED and grid.deadline is not None and float(
-        sol.limit_slack["deadline"].max(initial=0.0)) > SLACK_TOL
+    late = (sol.status in SOLVED and grid.deadline is not None and sol.limit_slack is not None
+            and float(sol.limit_slack["deadline"].max(initial=0.0)) > SLACK_TOL)
     if grid.deadline is not None and (late or sol.status in ("infeasible",
                                                              "infeasible_inaccurate")):
         raise InfeasibleError(_deadline_diagnosis(grid, params, start_acceleration))

@@ -268,14 +268,13 @@ def _next_point(grid: Grid, params: Params, point: Point, sol: Solution,
     b, a and beta under-relaxed from RELAX_AFTER on, which damps two-cycles and keeps the
     fixed points (where answer and point agree); the factor by Aitken's rule on the
     sideslip's steps (on b and a without the sideslip model)."""
-    sideslip = params.planner.cornering_model == "sideslip"
-    step = _lin_step(sol, point.b, point.a, point.beta if sideslip else None, grid)
+    step = _lin_step(sol, point.b, point.a, point.beta if sol.beta is not None else None, grid)
     w = 1.0 if iteration < RELAX_AFTER else _aitken(relax.factor, step, relax.last_step)
     relax.factor, relax.last_step = w, step
     new = Point(b=w * sol.b + (1 - w) * point.b, a=w * sol.a + (1 - w) * point.a,
                 beta=point.beta, slip=point.slip, tangent=_tangent_point(grid, params, sol.b),
                 nose_force=sol.nose_force)
-    if sideslip:
+    if sol.beta is not None:  # the sideslip model's free beta
         new.beta = w * sol.beta + (1 - w) * point.beta
         new.slip = slip if w == 1.0 else interval_sideslip(grid.s, new.beta)
     return new
@@ -306,8 +305,10 @@ def solve_sequential(grid: Grid, params: Params, start_acceleration: float | Non
         trust = min(BETA_TRUST, 2 * trust)
         change = np.inf if sol is None else abs(sol.objective - new.objective) / abs(
             new.objective)
-        d_beta = float(np.max(np.abs(new.beta - point.beta))) if sideslip else 0.0
-        slip = interval_sideslip(grid.s, new.beta) if sideslip else slip
+        d_beta = 0.0
+        if new.beta is not None:  # the sideslip model's free beta
+            d_beta = float(np.max(np.abs(new.beta - point.beta)))
+            slip = interval_sideslip(grid.s, new.beta)
         sol = new
         report = LoopReport(iterations=iteration, objective_change=float(change),
                             sideslip_change_rad=d_beta, settled=not sequential,
@@ -320,6 +321,7 @@ def solve_sequential(grid: Grid, params: Params, start_acceleration: float | Non
         if _stalled(iteration, change, sol):
             break
         point = _next_point(grid, params, point, sol, slip, relax, iteration)
+    assert sol is not None  # the last iteration either solved or returned
     return LoopResult(_timed(sol, spent), slip, effort, report)
 
 
@@ -335,7 +337,7 @@ def _lin_step(sol: Solution, b_lin: np.ndarray, a_hat: np.ndarray,
     (23)-(25) follows; without the sideslip model b's (by the largest speed limit squared)
     and a's (m/s^2). (The speeds' steps also carry the fuel-optimal plan's near-ties of
     bang-bang accelerations, which say nothing of the fixed point's contraction.)"""
-    if beta_lin is not None:
+    if beta_lin is not None and sol.beta is not None:
         return (sol.beta - beta_lin) / BETA_TRUST
     return np.concatenate([(sol.b - b_lin) / float(np.max(grid.speed_limit)) ** 2, sol.a - a_hat])
 

@@ -5,6 +5,8 @@ published plan passes.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from ..errors import VerificationError
@@ -112,7 +114,7 @@ def post_process(grid: Grid, params: Params, slip: model.Sideslip, sol: Solution
     fuel_drive = float(apu.fuel_per_watt / ac.wheel_radius * np.sum(grid.ds * tplus))
     beta = sol.beta if sol.beta is not None else np.zeros(grid.n_points)
     rate = _node_rates(delta, dt)
-    summary = {
+    summary: dict[str, Any] = {
         "travel_time_s": travel, "fuel_kg": fuel_idle + fuel_drive, "fuel_idle_kg": fuel_idle,
         "fuel_drive_kg": fuel_drive,
         "heat_left": model.heat_integral(sol.torque_l, dt),
@@ -171,7 +173,8 @@ def verify(plan: Plan, sol: Solution, start_acceleration: float | None = None) -
     ac, mo, s = p.aircraft, p.motor, plan.summary
     problems = []
     due = g.deadline_nodes
-    if due.size and np.any(plan.t[due] > g.deadline[due] * (1 + REL_TOL)):
+    if g.deadline is not None and due.size and np.any(
+            plan.t[due] > g.deadline[due] * (1 + REL_TOL)):
         k = due[np.argmax(plan.t[due] - g.deadline[due])]
         problems.append(f"arrival {plan.t[k]:.3f} s at s = {g.s[k]:,.1f} m after its "
                         f"deadline {g.deadline[k]:.3f} s")

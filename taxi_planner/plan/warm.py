@@ -87,13 +87,17 @@ def seed_from_plan(previous: PreviousPlan, grid: Grid) -> Seed:
                                      previous.nose_gear_force[:-1]),
                 hottest=float(np.interp(grid.s, old, np.maximum(
                     previous.temperature_left, previous.temperature_right)).max()),
-                reversal=tuple(_map_rows(rows, grid.s) for rows in previous.reversal_rows))
+                reversal=(_map_rows(previous.reversal_rows[0], grid.s),
+                          _map_rows(previous.reversal_rows[1], grid.s)))
 
 
 def rows_at_s(rows: ReversalRows, s: np.ndarray) -> ReversalRowsS:
     """Reversal rows of the grid s as (arc length in m of the node between the step's two
     intervals, direction), for a later seed."""
-    return tuple({(float(s[k + 1]), d) for k, d in kept} for kept in rows)
+    def at_s(kept: set[tuple[int, float]]) -> set[tuple[float, float]]:
+        return {(float(s[k + 1]), d) for k, d in kept}
+
+    return at_s(rows[0]), at_s(rows[1])
 
 
 def _map_rows(rows: set[tuple[float, float]], s: np.ndarray) -> set[tuple[int, float]]:
