@@ -20,7 +20,9 @@ the steering angle are held from node i to node i+1 (README, CLI contract):
 A limit holds if the recomputed value is within it to REL_TOL of the bound (the temperature:
 of its rise over ambient), the tolerance the planner's own verification uses. The plan's own
 summary (convex solves, travel time, fuel, wall time) is recorded beside, not checked.
-Run: `.venv/bin/python benchmarks/recheck_plans.py [--jobs 2] [--out FILE.json]`.
+Run: `.venv/bin/python benchmarks/recheck_plans.py [--jobs 2] [--out FILE.json]
+[--compare BEFORE.json]`; --compare sets each plan's time and fuel beside an earlier run's
+records of the same routes (a refactoring must leave them equal to 1e-6, relative).
 """
 
 from __future__ import annotations
@@ -129,10 +131,39 @@ def run_one(route: Path, workdir: Path) -> dict:
     return rec
 
 
+COMPARED = ("travel_time_s", "fuel_kg")
+SAME = 1e-6  # relative: a plan's time and fuel are unchanged within this
+
+
+def compare(records: list[dict], before: list[dict]) -> None:
+    """Prints how each plan's time and fuel (COMPARED) differ from the earlier records of the
+    same route, and every route whose outcome changed."""
+    earlier = {r["route"]: r for r in before}
+    worst, changed = dict.fromkeys(COMPARED, 0.0), []
+    for r in records:
+        old = earlier.get(r["route"])
+        if old is None or ("error" in old) != ("error" in r):
+            changed.append(f"{r['route']}: {'new' if old is None else 'outcome changed'}")
+            continue
+        if "error" in r:
+            continue
+        for key in COMPARED:
+            rel = abs(r[key] - old[key]) / max(abs(old[key]), 1e-12)
+            worst[key] = max(worst[key], rel)
+            if rel > SAME:
+                changed.append(f"{r['route']}: {key} {old[key]:.9g} -> {r[key]:.9g}")
+    print("against the earlier records: largest relative change "
+          + ", ".join(f"{k} {v:.2e}" for k, v in worst.items())
+          + f"; {len(changed)} routes beyond {SAME:g} or changed")
+    for line in changed:
+        print(f"- {line}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", help="write the records to this JSON file")
+    ap.add_argument("--compare", help="an earlier run's --out file to set the plans beside")
     args = ap.parse_args()
     routes = [r for d in ("routes", "routes_osm") for r in sorted((DATA / d).glob("*.geojson"))]
     if not routes:
@@ -162,6 +193,8 @@ def main() -> None:
               f"max {solves.max()}")
     if args.out:
         Path(args.out).write_text(json.dumps(records, indent=1))
+    if args.compare:
+        compare(records, json.loads(Path(args.compare).read_text()))
 
 
 if __name__ == "__main__":
