@@ -18,9 +18,9 @@ import time  # noqa: E402
 
 from machine import describe  # noqa: E402
 
-from taxi_planner import plan as plan_module  # noqa: E402
 from taxi_planner.apps.table2 import table2_params  # noqa: E402
 from taxi_planner.params import Params  # noqa: E402
+from taxi_planner.plan import plan_route, sequential  # noqa: E402
 from taxi_planner.route.load import load_route  # noqa: E402
 from taxi_planner.solve.backends import BACKENDS  # noqa: E402
 
@@ -28,23 +28,23 @@ from taxi_planner.solve.backends import BACKENDS  # noqa: E402
 def run(route, params: Params, repeats: int) -> tuple[float, dict, list]:
     """Median wall time of plan_route (s), the last plan's summary, its solves' Solutions."""
     solves: list = []
-    real = plan_module.solve
+    real = sequential.solve
 
     def recording(*args, **kwargs):
         sol = real(*args, **kwargs)
         solves.append(sol)
         return sol
 
-    plan_module.solve = recording
+    sequential.solve = recording
     try:
         walls = []
         for _ in range(repeats):
             solves.clear()
             t0 = time.perf_counter()
-            plan = plan_module.plan_route(route, params)
+            plan = plan_route(route, params)
             walls.append(time.perf_counter() - t0)
     finally:
-        plan_module.solve = real
+        sequential.solve = real
     return statistics.median(walls), plan.summary, list(solves)
 
 

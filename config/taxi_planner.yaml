@@ -49,4 +49,4 @@ taxi_planner:
       max_deviation: 5.0               # m, largest distance from the route polyline
       cornering_model: sideslip        # sideslip (free beta, SCP) or paper (beta = 0)
       power_model: exact               # exact eq. (12) by sequential tangents, or line (eq. 28)
-      solver: auto                     # auto (reach where it applies, else ipm for one solve, clarabel in the loop), clarabel, cvxpy, ipm or reach
+      solver: auto                     # auto (reach where it applies, else clarabel), clarabel, cvxpy or reach

@@ -22,8 +22,8 @@ CORNERING_MODELS = ("sideslip", "paper")
 POWER_MODELS = ("exact", "line")
 SMOOTHING = ("auto", "fillet", "spline")
 THERMAL_LIMITS = ("temperature", "none")
-# solve.backends.BACKENDS; auto: reach where it applies, else solve.backends.AUTO
-SOLVERS = ("auto", "clarabel", "cvxpy", "ipm", "reach")
+# solve.backends.BACKENDS; auto: reach where it applies, else solve.backends.AUTO (Clarabel)
+SOLVERS = ("auto", "clarabel", "cvxpy", "reach")
 
 
 def _p(default, unit, lo, hi, doc, source, *, lo_open=False, nullable=False, choices=None):
@@ -176,11 +176,9 @@ class Planner:
                           "sequential tangents, or the paper's line eq. (28)", "model notes 7",
                           choices=POWER_MODELS)
     solver: str = _p("auto", "", None, None, "convex solver back end: clarabel (direct "
-                     "scipy.sparse build, Clarabel), cvxpy (the readable reference model), ipm "
-                     "(direct build, the banded interior-point method), reach (the "
-                     "time-optimal paper model only, by reachability), or auto (reach where "
-                     "it applies, else ipm for the paper model's one solve where numba is "
-                     "installed, clarabel for the sequential loop's solves)", "issue 9",
+                     "scipy.sparse build, Clarabel), cvxpy (the readable reference model), reach "
+                     "(the time-optimal paper model only, by reachability), or auto (reach "
+                     "where it applies, else clarabel)", "issue 9",
                      choices=SOLVERS)
 
 

@@ -15,7 +15,6 @@ import pytest
 from conftest import PAPER
 
 from taxi_planner.apps.table2 import HEAT_LIMIT_HT, table2_params
-from taxi_planner.compiled import HAVE_NUMBA
 from taxi_planner.errors import InfeasibleError
 from taxi_planner.params import SOLVERS, Params
 from taxi_planner.plan import plan_route
@@ -23,13 +22,11 @@ from taxi_planner.plan import sequential as plan_sequential
 from taxi_planner.route.load import RouteInput
 from taxi_planner.route.reference import ReferenceRoute
 from taxi_planner.solve import conic, problem
-from taxi_planner.solve.backends import AUTO, AUTO_ONE_SOLVE, BACKENDS, auto, backend
+from taxi_planner.solve.backends import AUTO, BACKENDS, backend
 from taxi_planner.solve.problem import LIMIT_WEIGHT, SMOOTHING
 
 REFERENCE = "cvxpy"
 # reach solves the time-optimal case only, and test_reach holds it to the reference there.
-# (ipm was held apart until it returned its best iterate where round-off stops its progress:
-# at these 1e-8 tolerances it sometimes ran to its iteration limit.)
 OTHERS = [name for name in BACKENDS if name not in (REFERENCE, "reach")]
 OBJECTIVE_TOL = 1e-6  # relative, the issue's
 # The comparisons solve to a 1e-7 gap: at the planner's own 1e-6 (SOLVER_OPTS) each answer
@@ -214,20 +211,18 @@ def test_conic_problem_has_the_declared_form(reference_calls):
 
 
 def test_every_solver_name_has_a_back_end():
-    assert set(SOLVERS) == {"auto", *BACKENDS} and {AUTO, AUTO_ONE_SOLVE} <= set(BACKENDS)
+    assert set(SOLVERS) == {"auto", *BACKENDS} and AUTO in BACKENDS
 
 
-def test_auto_takes_ipm_for_the_one_solve_and_clarabel_for_the_loop():
-    """auto's conic back end: ipm for the paper model's one solve where numba is installed
-    (measured fastest there; README "Benchmark"), Clarabel for the sequential loop's solves
-    (each solve of a repeated pattern updates its kept solver). The plan says which, and it
-    is Clarabel's plan."""
+def test_auto_takes_clarabel_where_reach_does_not_apply():
+    """auto's conic back end is Clarabel, for the paper model's one solve and for the
+    sequential loop's solves alike (reach takes only its time-optimal case). The plan says
+    which, and it is Clarabel's plan."""
     one = PAPER.replace("planner", epsilon=0.0, power_model="line")
     assert not one.sequential and Params().sequential
-    assert auto(Params()) == "clarabel"
-    assert auto(one) == ("ipm" if HAVE_NUMBA else "clarabel")
+    assert AUTO == "clarabel"
     plan = plan_route(FIRST_TURN, one).summary
-    assert plan["solver"] == auto(one)
+    assert plan["solver"] == "clarabel"
     ref = plan_route(FIRST_TURN, one.replace("planner", solver="clarabel")).summary
     for key in ("travel_time_s", "fuel_kg"):
         assert plan[key] == pytest.approx(ref[key], rel=1e-6)

@@ -256,8 +256,7 @@ def test_exact_power_tangents_are_solved_by_reach(monkeypatch):
 
 def test_auto_takes_a_conic_back_end_where_reach_declines(t_calls):
     """A solve reach declines (an effort row made not monotone in speed by hand): auto
-    solves it with its conic back end for the paper model's one solve (ipm where numba is
-    installed, else Clarabel), and says so."""
+    solves it with its conic back end, Clarabel, and says so."""
     args, kwargs = t_calls["reference T"]
     grid, effort, params = args[:3]
     bent = type(effort)(effort.A.copy(), effort.B.copy(), effort.C)
@@ -267,7 +266,7 @@ def test_auto_takes_a_conic_back_end_where_reach_declines(t_calls):
     direct = backends.solve(grid, bent, params.replace("planner", solver="clarabel"),
                             *args[3:], **kwargs)
     assert reach.solve(grid, bent, params, *args[3:], **kwargs).status == reach.UNSUPPORTED
-    assert auto.backend == backends.AUTO_ONE_SOLVE and direct.backend == "clarabel"
+    assert auto.backend == backends.AUTO == direct.backend == "clarabel"
     assert auto.status == "optimal"
     assert auto.objective == pytest.approx(direct.objective, rel=1e-6)
 

@@ -10,12 +10,11 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 
-from ..compiled import HAVE_NUMBA
 from ..errors import InputError
 from ..model.vehicle import EffortMap
 from ..params import Params
 from ..route.geometry import Grid
-from . import clarabel_backend, ipm_backend, reach
+from . import clarabel_backend, reach
 from .problem import Solution
 
 
@@ -30,20 +29,11 @@ def _cvxpy(*args, **kwargs) -> Solution:
 BACKENDS: dict[str, Callable[..., Solution]] = {
     "clarabel": clarabel_backend.solve,  # direct scipy.sparse build, Clarabel
     "cvxpy": _cvxpy,  # the readable reference model
-    "ipm": ipm_backend.solve,  # direct build, the banded interior-point method (ipm.py)
     "reach": reach.solve,  # the time-optimal case only, exactly, in two passes (reach.py)
 }
-# auto's conic back end (reach first where it applies), the fastest measured for each kind of
-# plan (README, "Benchmark"): the sequential loop's solves by Clarabel, whose kept solver each
-# solve of the same pattern updates; the paper model's one solve by ipm, where its compiled
-# kernels are installed (numba, the fast extra; without them it is 5x slower).
+# auto's conic back end, for every solve reach does not apply to: Clarabel, whose kept solver
+# each solve of the same pattern of the sequential loop updates (clarabel_backend._Reuse)
 AUTO = "clarabel"
-AUTO_ONE_SOLVE = "ipm" if HAVE_NUMBA else "clarabel"
-
-
-def auto(params: Params) -> str:
-    """The conic back end auto takes for a solve of a plan with these params."""
-    return AUTO if params.sequential else AUTO_ONE_SOLVE
 
 
 def backend(name: str) -> Callable[..., Solution]:
@@ -54,8 +44,8 @@ def backend(name: str) -> Callable[..., Solution]:
 def solve(grid: Grid, effort: EffortMap, params: Params, *args, **kwargs) -> Solution:
     """cvxpy_backend.solve's problem, by the back end params.planner.solver names.
 
-    auto: reach where the call is its time-optimal case (reach.py), else auto(params). reach named
-    for any other call is an InputError that says why (one line)."""
+    auto: reach where the call is its time-optimal case (reach.py), else AUTO (Clarabel).
+    reach named for any other call is an InputError that says why (one line)."""
     name = params.planner.solver
     if name in ("auto", "reach"):
         sol = reach.solve(grid, effort, params, *args, **kwargs)
@@ -65,6 +55,6 @@ def solve(grid: Grid, effort: EffortMap, params: Params, *args, **kwargs) -> Sol
             why = reach.why_unsupported(grid, effort, params, *args, **kwargs)
             raise InputError(f"planner.solver = reach solves the time-optimal paper model "
                              f"only: {why}; use auto or clarabel")
-    chosen = auto(params) if name == "auto" else name
+    chosen = AUTO if name == "auto" else name
     sol = backend(chosen)(grid, effort, params, *args, **kwargs)
     return dataclasses.replace(sol, backend=chosen)

@@ -10,8 +10,7 @@ cone K is only a nonnegative orthant and second-order cones:
 The variables are b at the interior nodes, the free sideslip beta, the epigraph variables
 (sqrt b, the inverse interval speed, the interval heats, theta, the positive torque parts,
 |diff a| of the smoothing term) and the slacks; `ConicProblem.layout` names their index slices.
-Any conic solver that takes nonnegative and second-order cones can solve it (clarabel_backend;
-an interior-point method of its own).
+Any conic solver that takes nonnegative and second-order cones can solve it (clarabel_backend).
 """
 
 from __future__ import annotations
