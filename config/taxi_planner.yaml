@@ -50,3 +50,12 @@ taxi_planner:
       cornering_model: sideslip        # sideslip (free beta, SCP) or paper (beta = 0)
       power_model: exact               # exact eq. (12) by sequential tangents, or line (eq. 28)
       solver: auto                     # auto (reach where it applies, else clarabel), clarabel, cvxpy or reach
+    solver:                            # Clarabel's stopping rules per convex solve (scaled problem)
+      gap_tolerance_abs: 1.0e-06       # -, absolute duality gap of an optimal solve (tol_gap_abs)
+      gap_tolerance_rel: 1.0e-06       # -, relative duality gap of an optimal solve (tol_gap_rel)
+      feasibility_tolerance: 1.0e-07   # -, relative primal/dual residuals (tol_feas)
+      reduced_gap_tolerance_abs: 5.0e-05   # -, gap of a stalled solve still accepted as optimal_inaccurate
+      reduced_gap_tolerance_rel: 5.0e-05   # -, relative gap of the same (reduced_tol_gap_rel)
+      reduced_feasibility_tolerance: 0.0001  # -, residuals of the same (reduced_tol_feas)
+      max_iterations: 200              # interior-point iterations per solve; then status iteration_limit
+      time_limit_s: null               # s per solve, then status time_limit (no plan); null = none

@@ -26,10 +26,12 @@ THERMAL_LIMITS = ("temperature", "none")
 SOLVERS = ("auto", "clarabel", "cvxpy", "reach")
 
 
-def _p(default, unit, lo, hi, doc, source, *, lo_open=False, nullable=False, choices=None):
-    """A parameter field with its unit, range [lo, hi] (lo open if lo_open) and source."""
+def _p(default, unit, lo, hi, doc, source, *, lo_open=False, nullable=False, choices=None,
+       whole=False):
+    """A parameter field with its unit, range [lo, hi] (lo open if lo_open) and source;
+    whole: a count, which must be a whole number (held as a float, as YAML and ROS give it)."""
     meta = dict(unit=unit, lo=lo, hi=hi, lo_open=lo_open, doc=doc, source=source,
-                nullable=nullable, choices=choices)
+                nullable=nullable, choices=choices, whole=whole)
     return field(default=default, metadata=meta)
 
 
@@ -182,8 +184,58 @@ class Planner:
                      choices=SOLVERS)
 
 
+@dataclass(frozen=True)
+class Solver:
+    """The convex solver's stopping rules for each solve of eq. (33) (Clarabel's settings).
+
+    The tolerances are of the scaled problem (solve.conic: every variable of order 1, the
+    objective in units of the cost of a plan at the route's top speed limit), so they have no
+    unit. Clarabel's 1e-8 defaults sit at the edge of double precision for this problem: the
+    residuals reach 1e-11, then the duality gap stalls between 1e-8 and 1e-6 on round-off.
+    A 1e-6 relative gap is the target. Where the gap stalls just above it (1.6e-6 on the
+    reference route's later solves), Clarabel reports AlmostSolved ("optimal_inaccurate") at
+    the reduced tolerances (a 5e-5 gap, 1e-4 feasibility), inside the sequential loop's
+    SEQ_TOL; every answer is verified independently anyway (plan.verify: bounds to 1e-5
+    relative). Tighter reduced tolerances turn such stalls into failed solves (MEL_r16 then
+    has no plan). A solve stopped by max_iterations or time_limit_s has no plan: status
+    iteration_limit or time_limit, which the plan reports as a solver stop.
+    """
+
+    gap_tolerance_abs: float = _p(1e-6, "1", 0.0, 1.0, "absolute duality gap at which a solve "
+                                  "is optimal, in units of the scaled objective (Clarabel "
+                                  "tol_gap_abs)", "issue 9: a 1e-6 gap (Clarabel's 1e-8 stalls "
+                                  "on round-off)", lo_open=True)
+    gap_tolerance_rel: float = _p(1e-6, "1", 0.0, 1.0, "duality gap relative to the objective "
+                                  "at which a solve is optimal (Clarabel tol_gap_rel)",
+                                  "issue 9: a 1e-6 gap", lo_open=True)
+    feasibility_tolerance: float = _p(1e-7, "1", 0.0, 1.0, "primal and dual residuals, relative "
+                                      "to the problem data, at which a solve is optimal "
+                                      "(Clarabel tol_feas)", "chosen: a tenth of the gap",
+                                      lo_open=True)
+    reduced_gap_tolerance_abs: float = _p(5e-5, "1", 0.0, 1.0, "absolute duality gap at which a "
+                                          "stalled solve is optimal_inaccurate (Clarabel "
+                                          "reduced_tol_gap_abs)", "Clarabel's default; within "
+                                          "the sequential loop's SEQ_TOL", lo_open=True)
+    reduced_gap_tolerance_rel: float = _p(5e-5, "1", 0.0, 1.0, "relative duality gap at which a "
+                                          "stalled solve is optimal_inaccurate (Clarabel "
+                                          "reduced_tol_gap_rel)", "Clarabel's default; within "
+                                          "the sequential loop's SEQ_TOL", lo_open=True)
+    reduced_feasibility_tolerance: float = _p(1e-4, "1", 0.0, 1.0, "relative residuals at which "
+                                              "a stalled solve is optimal_inaccurate (Clarabel "
+                                              "reduced_tol_feas)", "Clarabel's default",
+                                              lo_open=True)
+    max_iterations: float = _p(200.0, "1", 1.0, 1e5, "interior-point iterations per solve "
+                               "before it stops (status iteration_limit; Clarabel max_iter)",
+                               "Clarabel's default; the planner's solves take 20-40",
+                               whole=True)
+    time_limit_s: float | None = _p(None, "s", 0.0, math.inf, "Clarabel's own time per solve "
+                                    "before it stops (status time_limit; Clarabel time_limit); "
+                                    "null for none", "chosen: none (a plan's solves are timed "
+                                    "by the caller)", lo_open=True, nullable=True)
+
+
 SECTIONS: dict[str, type] = {"aircraft": Aircraft, "motor": Motor, "apu": Apu,
-                             "planner": Planner}
+                             "planner": Planner, "solver": Solver}
 
 
 @dataclass(frozen=True)
@@ -194,6 +246,7 @@ class Params:
     motor: Motor = field(default_factory=Motor)
     apu: Apu = field(default_factory=Apu)
     planner: Planner = field(default_factory=Planner)
+    solver: Solver = field(default_factory=Solver)
 
     @property
     def sequential(self) -> bool:
@@ -246,6 +299,8 @@ def check_value(section: str, key: str, value: Any, where: str = "") -> None:
     if below or value > hi:
         bracket = "(" if meta["lo_open"] else "["
         raise InputError(f"{name} = {value} is outside {bracket}{lo:g}, {hi:g}] {meta['unit']}")
+    if meta["whole"] and value != int(value):
+        raise InputError(f"{name} = {value} is not a whole number")
 
 
 def params_from_dict(data: dict[str, Any], where: str = "") -> Params:

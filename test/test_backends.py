@@ -29,10 +29,10 @@ REFERENCE = "cvxpy"
 # reach solves the time-optimal case only, and test_reach holds it to the reference there.
 OTHERS = [name for name in BACKENDS if name not in (REFERENCE, "reach")]
 OBJECTIVE_TOL = 1e-6  # relative, the issue's
-# The comparisons solve to a 1e-7 gap: at the planner's own 1e-6 (SOLVER_OPTS) each answer
+# The comparisons solve to a 1e-7 gap: at the planner's own 1e-6 (params.Solver) each answer
 # lies within 1e-6 of the optimum, so two of them differ by up to a few 1e-6 (observed
 # 3.5e-6); at 1e-7 they agree to about 1e-7.
-TIGHT = dict(tol_gap_abs=1e-7, tol_gap_rel=1e-7, tol_feas=1e-8)
+TIGHT = dict(gap_tolerance_abs=1e-7, gap_tolerance_rel=1e-7, feasibility_tolerance=1e-8)
 # a short route with two right-angle corners (fillets of R = 16 m): 89 grid points
 CORNERS = RouteInput(np.array([0.0, 400.0, 400.0, 700.0]), np.array([0.0, 0.0, 300.0, 300.0]),
                      "corners")
@@ -87,16 +87,19 @@ def solver_objective(call, sol) -> float:
                  + SMOOTHING * np.abs(np.diff(sol.a)).sum())
 
 
+def tight(call):
+    """The recorded solve at TIGHT tolerances (its params' solver section)."""
+    args, kwargs = call
+    return (*args[:2], args[2].replace("solver", **TIGHT), *args[3:]), kwargs
+
+
 def same_optimum(call, status: str = "optimal", others: list[str] = OTHERS):
     """Every back end against the reference on one recorded solve, at TIGHT tolerances: the
     reference's status is `status`; each back end's status, its objective and its solver
     objective (with the penalties; 1e-6 relative) are the same."""
-    args, kwargs = call
-    with pytest.MonkeyPatch.context() as patch:
-        for key, value in TIGHT.items():
-            patch.setitem(problem.SOLVER_OPTS, key, value)
-        ref = backend(REFERENCE)(*args, **kwargs)
-        sols = {name: backend(name)(*args, **kwargs) for name in others}
+    args, kwargs = tight(call)
+    ref = backend(REFERENCE)(*args, **kwargs)
+    sols = {name: backend(name)(*args, **kwargs) for name in others}
     assert ref.status == status
     for name, sol in sols.items():
         assert sol.status == ref.status, name

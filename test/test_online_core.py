@@ -15,7 +15,6 @@ from taxi_planner.plan import plan_route, resample, setpoint_arrays
 from taxi_planner.plan import sequential as plan_sequential
 from taxi_planner.route.load import RouteInput, load_route
 from taxi_planner.route.schedule import StartState
-from taxi_planner.solve import problem
 from taxi_planner.solve.backends import backend
 
 # two right-angle corners and a third straight: 123 grid points, a plan in about 0.3 s
@@ -24,7 +23,8 @@ Y = np.array([0.0, 0.0, 300.0, 300.0, 600.0])
 ROUTE = RouteInput(X, Y, "corners")
 DWELL = np.array([0.0, 30.0, 0.0, 20.0, 0.0])  # s, hold short at two corners
 LAT0, LON0 = 48.35, 11.78
-TIGHT = dict(tol_gap_abs=1e-7, tol_gap_rel=1e-7, tol_feas=1e-8)  # as test_backends
+TIGHT = dict(gap_tolerance_abs=1e-7, gap_tolerance_rel=1e-7,  # as test_backends
+             feasibility_tolerance=1e-8)
 
 
 def geojson(path, **props) -> str:
@@ -337,9 +337,8 @@ def test_back_ends_agree_on_deadline_and_stop_problems(monkeypatch, stop_plan):
     route = RouteInput(first_route.x, first_route.y, "corners", dwell=DWELL,
                        arrive_by=np.array([np.nan, np.nan, np.nan, np.nan, due]))
     calls = _recorded(route, Params(), monkeypatch)
-    for key, value in TIGHT.items():
-        monkeypatch.setitem(problem.SOLVER_OPTS, key, value)
     for args, kwargs in (calls[0], calls[-1]):
+        args = (*args[:2], args[2].replace("solver", **TIGHT), *args[3:])
         assert args[0].stops.size == 2 and args[0].deadline_nodes.size == 1
         ref = backend("cvxpy")(*args, **kwargs)
         mine = backend("clarabel")(*args, **kwargs)

@@ -19,8 +19,9 @@ from ipopt_oracle import ipopt_plan
 from toppra_oracle import toppra_time
 
 from taxi_planner.apps.table2 import HEAT_LIMIT_HT
+from taxi_planner.params import Params
 from taxi_planner.plan import plan_route
-from taxi_planner.solve.problem import SOLVER_OPTS
+from taxi_planner.solve.clarabel_backend import options
 
 LINE = PAPER.replace("planner", power_model="line")
 SETUPS = {"T": (1.0, None), "C": (0.0, None), "HT": (1.0, HEAT_LIMIT_HT),
@@ -120,7 +121,7 @@ def test_clarabel_duality_gap_certificate(reference_route, monkeypatch):
     assert len(problems) == 1  # the paper model with the line: one convex solve
     problem = problems[0]
     data, chain, _ = problem.get_problem_data(cp.CLARABEL)
-    raw = chain.solver.solve_via_data(data, False, False, dict(SOLVER_OPTS))
+    raw = chain.solver.solve_via_data(data, False, False, options(Params().solver))
     assert str(raw.status) == "Solved"
     gap = (problem.value - raw.obj_val_dual) / abs(problem.value)
     print(f"Clarabel relative duality gap {gap:.2e}, residuals {raw.r_prim:.1e} / "

@@ -14,9 +14,11 @@ def test_config_file_equals_builtin_defaults():
 
 def test_yaml_keys_are_the_json_contract():
     d = Params().to_dict()
-    assert set(d) == {"aircraft", "motor", "apu", "planner"}
+    assert set(d) == {"aircraft", "motor", "apu", "planner", "solver"}
     assert {"half_track", "main_gear_x", "nose_gear_x", "nose_force_max"} <= set(d["aircraft"])
     assert {"power_slope", "power_knee", "heat_coefficient"} <= set(d["motor"])
+    assert {"gap_tolerance_abs", "gap_tolerance_rel", "feasibility_tolerance", "max_iterations",
+            "time_limit_s"} <= set(d["solver"])
 
 
 @pytest.mark.parametrize("section,key,value,needle", [

@@ -14,7 +14,7 @@ import time
 import numpy as np
 import pytest
 from conftest import PAPER
-from test_backends import FIRST_TURN, TIGHT, recorded_solves, solver_objective
+from test_backends import FIRST_TURN, recorded_solves, solver_objective, tight
 
 from taxi_planner.apps.table2 import table2_params
 from taxi_planner.errors import InputError
@@ -39,12 +39,9 @@ STOP = RouteInput(np.linspace(0.0, 600.0, 7), np.zeros(7), "stop",
 
 def solve_all(call):
     """(reference, clarabel, reach) on one recorded solve, the conic ones at TIGHT tolerances."""
-    args, kwargs = call
-    with pytest.MonkeyPatch.context() as patch:
-        for key, value in TIGHT.items():
-            patch.setitem(problem.SOLVER_OPTS, key, value)
-        ref = backend("cvxpy")(*args, **kwargs)
-        clar = backend("clarabel")(*args, **kwargs)
+    args, kwargs = tight(call)
+    ref = backend("cvxpy")(*args, **kwargs)
+    clar = backend("clarabel")(*args, **kwargs)
     return ref, clar, reach.solve(*args, **kwargs)
 
 

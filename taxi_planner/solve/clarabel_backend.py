@@ -16,12 +16,13 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..model.vehicle import EffortMap
-from ..params import Params
+from ..params import Params, Solver
 from ..route.geometry import Grid
 from .conic import ConicProblem, solve_with
-from .problem import BETA_TRUST, SOLVER_OPTS, LimitRows, Solution
+from .problem import BETA_TRUST, LimitRows, Solution
 
-# cvxpy's names for Clarabel's statuses (cvxpy's CLARABEL.STATUS_MAP)
+# Clarabel's statuses by the names cvxpy gives them (cvxpy's CLARABEL.STATUS_MAP), except
+# its stops at a limit of params.Solver, which cvxpy calls user_limit alike
 STATUS = {
     "Solved": "optimal",
     "AlmostSolved": "optimal_inaccurate",
@@ -29,20 +30,33 @@ STATUS = {
     "AlmostPrimalInfeasible": "infeasible_inaccurate",
     "DualInfeasible": "unbounded",
     "AlmostDualInfeasible": "unbounded_inaccurate",
-    "MaxIterations": "user_limit",
-    "MaxTime": "user_limit",
+    "MaxIterations": "iteration_limit",
+    "MaxTime": "time_limit",
 }
-# Beyond the tolerances (problem.SOLVER_OPTS, shared by the back ends): iterative
-# refinement of the KKT solves costs about half of each iteration here and does not change
-# the optimum at the requested 1e-6 gap (measured: README, "Solver back ends").
-TUNING = dict(iterative_refinement_enable=False)
 
 
-def settings(**overrides) -> clarabel.DefaultSettings:
-    """Clarabel's settings: SOLVER_OPTS and TUNING, with overrides."""
+def options(solver: Solver) -> dict[str, float | int]:
+    """The solver section's tolerances and limits by Clarabel's setting names."""
+    out: dict[str, float | int] = dict(
+        tol_gap_abs=solver.gap_tolerance_abs, tol_gap_rel=solver.gap_tolerance_rel,
+        tol_feas=solver.feasibility_tolerance,
+        reduced_tol_gap_abs=solver.reduced_gap_tolerance_abs,
+        reduced_tol_gap_rel=solver.reduced_gap_tolerance_rel,
+        reduced_tol_feas=solver.reduced_feasibility_tolerance,
+        max_iter=int(solver.max_iterations))
+    if solver.time_limit_s is not None:
+        out["time_limit"] = solver.time_limit_s
+    return out
+
+
+def settings(solver: Solver) -> clarabel.DefaultSettings:
+    """Clarabel's settings: the solver section's (options), quiet, and without iterative
+    refinement of the KKT solves, which costs about half of each iteration here and does not
+    change the optimum at the requested 1e-6 gap (measured: README, "Solver back ends")."""
     out = clarabel.DefaultSettings()
     out.verbose = False
-    for key, value in {**SOLVER_OPTS, **TUNING, **overrides}.items():
+    out.iterative_refinement_enable = False
+    for key, value in options(solver).items():
         setattr(out, key, value)
     return out
 
@@ -65,10 +79,11 @@ class _Reuse:
         self._solver = None
 
     @staticmethod
-    def key(problem: ConicProblem) -> tuple:
+    def key(problem: ConicProblem, solver: Solver) -> tuple:
+        """The problem's pattern and the settings the kept solver was made with."""
         A = problem.A
         return (A.shape, problem.n_nonneg, tuple(problem.soc_dims), A.indptr.tobytes(),
-                A.indices.tobytes())
+                A.indices.tobytes(), solver)
 
     def take(self, owner, key: tuple):
         """The kept solver if it is owner's and has this pattern, else None."""
@@ -91,25 +106,27 @@ class _Reuse:
 _REUSE = _Reuse()
 
 
-def solve_conic(problem: ConicProblem, options: clarabel.DefaultSettings | None = None,
-                owner=None):
-    """Clarabel's answer to the conic problem: (status as cvxpy names it, x, solve time s).
+def solve_conic(problem: ConicProblem, solver: Solver | None = None,
+                owner: object = None) -> tuple[str, np.ndarray, float]:
+    """Clarabel's answer to the conic problem at the solver section's settings (default:
+    params.Solver's): (status as cvxpy names it, x, solve time s).
 
-    owner (the grid, with the default options): a solver kept from the owner's last solve
-    of the same pattern is updated with this problem's values instead of set up again."""
-    key = _Reuse.key(problem) if owner is not None and options is None else None
-    solver = None if key is None else _REUSE.take(owner, key)
-    if solver is not None and solver.is_data_update_allowed():
-        solver.update(q=problem.q, A=problem.A, b=problem.b)
+    owner (the grid): a solver kept from the owner's last solve of the same pattern and
+    settings is updated with this problem's values instead of set up again."""
+    solver = Solver() if solver is None else solver
+    key = _Reuse.key(problem, solver) if owner is not None else None
+    kept = None if key is None else _REUSE.take(owner, key)
+    if kept is not None and kept.is_data_update_allowed():
+        kept.update(q=problem.q, A=problem.A, b=problem.b)
     else:
         cones = [clarabel.NonnegativeConeT(problem.n_nonneg)] if problem.n_nonneg else []
         cones += [clarabel.SecondOrderConeT(dim) for dim in problem.soc_dims]
         width = problem.q.size
-        solver = clarabel.DefaultSolver(sp.csc_matrix((width, width)), problem.q, problem.A,
-                                        problem.b, cones, options or settings())
-    result = solver.solve()
+        kept = clarabel.DefaultSolver(sp.csc_matrix((width, width)), problem.q, problem.A,
+                                      problem.b, cones, settings(solver))
+    result = kept.solve()
     if key is not None:
-        _REUSE.keep(owner, key, solver)
+        _REUSE.keep(owner, key, kept)
     return (STATUS.get(str(result.status), "solver_error"), np.asarray(result.x),
             float(result.solve_time))
 
@@ -120,5 +137,6 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
           beta_trust: float = BETA_TRUST, limits: LimitRows | None = None) -> Solution:
     """Eq. (33) as cvxpy_backend.solve (the same arguments, Solution and units), by Clarabel
     on conic.build's data (conic.solve_with)."""
-    return solve_with(partial(solve_conic, owner=grid), grid, effort, params, epsilon,
-                      heat_limit, tangent_at, elastic, beta_hat, beta_trust, limits)
+    return solve_with(partial(solve_conic, solver=params.solver, owner=grid), grid, effort,
+                      params, epsilon, heat_limit, tangent_at, elastic, beta_hat, beta_trust,
+                      limits)

@@ -29,6 +29,7 @@ from ..route.operators import (
     midpoints,
 )
 from ..route.schedule import rest_nodes
+from .clarabel_backend import options
 from .problem import (
     BETA_MAX,
     BETA_TRUST,
@@ -36,15 +37,12 @@ from .problem import (
     LIMIT_WEIGHT,
     REVERSAL_ROW_SHARE,
     SMOOTHING,
-    SOLVER_OPTS,
     LimitRows,
     Solution,
     deadline_rows,
     idle_time_to_slot,
     power_caps,
 )
-
-VERBOSE = False
 
 
 def _rotated_soc(x: cp.Expression, y: cp.Expression, *z: cp.Expression) -> cp.Constraint:
@@ -252,7 +250,7 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     try:
         with warnings.catch_warnings():  # the status is handled below; no stray warnings
             warnings.simplefilter("ignore", UserWarning)
-            problem.solve(solver=cp.CLARABEL, verbose=VERBOSE, **SOLVER_OPTS)
+            problem.solve(solver=cp.CLARABEL, verbose=False, **options(params.solver))
     except cp.error.SolverError:
         nan = np.full(n, np.nan)
         return Solution("solver_error", np.nan, nan, nan, nan, nan, nan, np.nan, np.nan,

@@ -1,4 +1,4 @@
-"""What every back end of eq. (33) shares: the weights and tolerances of the scaled problem,
+"""What every back end of eq. (33) shares: the weights of the scaled problem,
 the linearised flyability limits (LimitRows), the raw answer (Solution), and the rows each
 back end builds the same way (the power tangent, the deadlines, the APU's idle time).
 
@@ -19,17 +19,10 @@ from ..params import Params
 from ..route.geometry import Grid
 from ..route.schedule import rest_nodes
 
-# Clarabel's 1e-8 defaults sit at the edge of double precision for this problem: the
-# residuals reach 1e-11, then the duality gap stalls between 1e-8 and 1e-6 on round-off.
-# A 1e-6 relative gap is the target. Where the gap stalls just above it (1.6e-6 on the
-# reference route's later solves), Clarabel reports AlmostSolved ("optimal_inaccurate") at
-# its reduced tolerances (a 5e-5 gap, 1e-4 feasibility), inside the sequential loop's SEQ_TOL;
-# every answer is verified independently anyway (plan.verify: bounds to 1e-5 relative).
-# Tighter reduced tolerances turn such stalls into failed solves (MEL_r16 then has no plan).
+# The solver's tolerances and limits are parameters (params.Solver, the `solver` section).
 SMOOTHING = 1e-5  # weight of the total variation of a (s^2/m) in the scaled objective
 BETA_MAX = 0.8  # rad, physical bound on a free sideslip
 BETA_TRUST = 0.2  # rad, trust region of a free sideslip around its linearisation point
-SOLVER_OPTS = dict(tol_gap_abs=1e-6, tol_gap_rel=1e-6, tol_feas=1e-7)
 REVERSAL_ROW_SHARE = REVERSAL_SHARE * (1 - 1e-3)  # of the bound, a little inside the count's
 LIMIT_WEIGHT = 100.0  # exact L1 penalty per unit of slack on the issue-7 limits (scaled)
 DEADLINE_WEIGHT = 1e3  # the same per unit of deadline slack (of the deadline)
