@@ -16,7 +16,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from lifecycle_msgs.msg import State  # noqa: E402
 from nav_msgs.msg import Odometry, Path  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.lifecycle import TransitionCallbackReturn  # noqa: E402
+from rclpy.lifecycle import LifecyclePublisher, TransitionCallbackReturn  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from std_msgs.msg import Header  # noqa: E402
@@ -290,6 +290,23 @@ def test_parameter_change_and_shutdown_cancel_the_solve(ros):
         time.sleep(0.05)
 
 
+def quiet(env, seconds=1.5) -> None:
+    """Nothing at all is published on the planner's topics for `seconds` (more than the
+    /diagnostics period)."""
+    before = {k: len(v) for k, v in env.got.items()}
+    env.spin_for(seconds)
+    assert {k: len(v) for k, v in env.got.items()} == before
+
+
+def serving(planner, active: bool) -> None:
+    """The lifecycle publishers enabled and the timers running exactly while active."""
+    assert planner._pubs and all(isinstance(p, LifecyclePublisher)
+                                 for p in planner._pubs.values())
+    assert all(p.is_activated == active for p in planner._pubs.values())
+    assert planner._periodic and all(t.is_canceled() != active for t in planner._periodic)
+    assert (planner._sub is not None) == active
+
+
 def test_lifecycle_configure_activate_deactivate():
     env = Ros([Parameter("autostart", value=False), Parameter("planner.ds_curve", value=50.0)])
     try:
@@ -298,22 +315,33 @@ def test_lifecycle_configure_activate_deactivate():
         assert planner.trigger_configure() == TransitionCallbackReturn.FAILURE  # ds_curve > ds
         assert planner.set_parameters([Parameter("planner.ds_curve", value=2.0)])[0].successful
         assert planner.trigger_configure() == TransitionCallbackReturn.SUCCESS
+        serving(planner, active=False)
         env.route(line())
-        env.spin_for(1.0)
-        assert not env.got["status"]  # inactive: not serving yet
+        quiet(env)  # inactive: not serving yet, no /diagnostics either
         assert planner.trigger_activate() == TransitionCallbackReturn.SUCCESS
+        serving(planner, active=True)
         env.wait_state("planned")
         assert planner.trigger_deactivate() == TransitionCallbackReturn.SUCCESS
+        serving(planner, active=False)
         env.wait_state("inactive")
         env.spin_for(0.3)
         assert env.got["setpoints"][-1].points == []
         env.route(line(400.0))
-        env.spin_for(1.0)
+        quiet(env)  # the status is no longer repeated on /diagnostics, the route not planned
         assert env.states()[-1] == "inactive"
         assert planner.trigger_activate() == TransitionCallbackReturn.SUCCESS
         env.wait_state("planned", 2)
         env.spin_for(0.3)
         assert env.got["setpoints"][-1].points[-1].positions[0] == pytest.approx(400.0)
+        workers = [planner._solver._busy, planner._solver._spare]
+        assert planner.trigger_deactivate() == TransitionCallbackReturn.SUCCESS
+        assert planner.trigger_cleanup() == TransitionCallbackReturn.SUCCESS
+        assert planner._pubs == {} and planner._periodic == [] and planner._solver is None
+        assert all(w.wait(10) is not None for w in workers if w is not None)
+        assert planner.trigger_configure() == TransitionCallbackReturn.SUCCESS  # once more
+        serving(planner, active=False)
+        assert planner.trigger_shutdown() == TransitionCallbackReturn.SUCCESS
+        assert planner._pubs == {} and planner._solver is None
     finally:
         env.close()
 

@@ -96,6 +96,30 @@ def disturbances_from(values: dict) -> Disturbances:
 
 
 class MockAircraftNode(Node):
+    """The simulated aircraft and the world's clock (a plain node, not a lifecycle node).
+
+    Subscribes: `route` (nav_msgs/Path, only its header), `speed_profile` (nav_msgs/Path, the
+    geometry to follow), `setpoints` (trajectory_msgs/JointTrajectory: left and right torque
+    N m, nose gear force N) and `plan_status` (diagnostic_msgs/DiagnosticArray).
+    Publishes: `/clock` (rosgraph_msgs/Clock, the simulated time, every tick), and every
+    1 / `publish_rate_hz` simulated s `odom` (nav_msgs/Odometry, m and m/s),
+    `motor_temperature/left|right` (sensor_msgs/Temperature, degC), `fuel_used`
+    (std_msgs/Float64, kg), `tracking_status` (diagnostic_msgs/DiagnosticArray, latched) and
+    `aircraft_marker` (visualization_msgs/Marker).
+    Parameters: the vehicle's core parameters (`aircraft.*`, `motor.*`, `apu.*`),
+    `time_scale` (simulated s per wall s), `rate_hz` (RK4 rate, Hz), `publish_rate_hz` (Hz),
+    `max_cross_track_error` m, `frame_id`, `publish_clock`, `pause_while_planning` and the
+    disturbances (`hold_s` m, `hold_duration` s, `derate_time` s, `derate_factor`,
+    `resistive_force` N).
+
+    Not a lifecycle node: it stands in for the aircraft and the world, which exist whether or
+    not a lifecycle manager configures anything. Simulated time has to run from start-up (a
+    planner on use_sim_time waits for /clock before it plans, and the planner configures and
+    activates itself with `autostart`, without a manager); as a managed node it would publish
+    no clock until something activated it, and neither the launch file nor taxi-demo runs a
+    lifecycle manager. Its only timer is the simulation tick, which must run while it exists.
+    """
+
     def __init__(self, **kwargs):
         super().__init__("mock_aircraft", **kwargs)
         declare_core_parameters(self, SECTIONS)

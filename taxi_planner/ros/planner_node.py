@@ -3,12 +3,15 @@
 Every core parameter is a ROS parameter (`aircraft.mass`, ...), plus `output_period`,
 `frame_id`, `route_durability`, `autostart` and the replanning ones (`replan_period`,
 `replan_time_tolerance`, `replan_distance_tolerance`). configure checks the parameters and
-starts the solve process; activate subscribes to `route`, `odom` and the motor temperatures;
-deactivate unsubscribes and clears the latched plan. Each solve runs in a child process
+creates the lifecycle publishers and timers and starts the solve process; activate enables
+the publishers (the base class), starts the timers and subscribes to `route`, `odom` and the
+motor temperatures; deactivate clears the latched plan, says `inactive`, unsubscribes, stops
+the timers and disables the publishers; cleanup and shutdown destroy them and stop the solve
+process. Inactive, the node publishes nothing. Each solve runs in a child process
 (solve_worker) that a newer route, a parameter change or shutdown kills, so only the newest
 route's plan is ever published.
 
-Replanning (issue 10, taxi_planner.replan): every replan_period the latest odometry is
+Replanning (issue 10, taxi_planner.plan.replan): every replan_period the latest odometry is
 measured against the served plan; when it is off by more than the tolerances, the rest of
 the route is planned from the measured state (warm-started from the served plan), and
 published stamped with the odometry's time. A parameter change, or a new route message with
@@ -28,7 +31,8 @@ from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from rclpy.timer import Timer
 from sensor_msgs.msg import Temperature
 from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory
@@ -37,7 +41,7 @@ from visualization_msgs.msg import MarkerArray
 from ..errors import InputError
 from ..params import NODE_NAME, SECTIONS, Params
 from ..plan import Plan  # with cvxpy: imported before the node spins, so no callback waits on it
-from ..replan import (
+from ..plan.replan import (
     Tolerances,
     along_track,
     planned_speed,
@@ -80,6 +84,24 @@ LEVEL = {"planning": DiagnosticStatus.OK, "planned": DiagnosticStatus.OK,
 
 
 class PlannerNode(LifecycleNode):
+    """The planner as a managed (lifecycle) node, named taxi_planner.
+
+    Subscribes (while active): `route` (nav_msgs/Path; a pose's stamp is its deadline, zero
+    none; durability per `route_durability`), `odom` (nav_msgs/Odometry) and
+    `motor_temperature/left|right` (sensor_msgs/Temperature, degC).
+    Publishes (lifecycle publishers, latched but /diagnostics): `setpoints`
+    (trajectory_msgs/JointTrajectory: path position m, left and right motor torque N m, nose
+    gear force N, every `output_period` s), `speed_profile` (nav_msgs/Path, the plan's poses
+    stamped at their planned times), `plan_markers` (visualization_msgs/MarkerArray),
+    `plan_status` (diagnostic_msgs/DiagnosticArray: state, travel time s, fuel kg, heat,
+    latency ms, ...) and `/diagnostics` (the same status, repeated every
+    DIAGNOSTICS_PERIOD s).
+    Parameters: every core parameter (`aircraft.mass` kg, ..., `planner.end_speed` m/s,
+    default 0), `output_period` s, `frame_id`, `route_durability` (read only), `autostart`
+    (configure and activate at start-up, read only), `start_s` m, `replan_period` s (0:
+    never), `replan_time_tolerance` s and `replan_distance_tolerance` m.
+    """
+
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
         declare_core_parameters(self, defaults=NODE_DEFAULTS)
@@ -108,10 +130,10 @@ class PlannerNode(LifecycleNode):
             floating_point_range=[FloatingPointRange(from_value=0.01, to_value=1000.0)]))
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._on_parameters_set)
-        self._solver: SolveProcess | None = None
-        self._active = False
-        self._sub = None
-        self._pubs: dict = {}
+        self._solver: SolveProcess | None = None  # from configure to cleanup
+        self._sub: list | None = None  # the subscriptions, while active
+        self._pubs: dict = {}  # the lifecycle publishers, from configure to cleanup
+        self._periodic: list[Timer] = []  # the timers (created cancelled), from configure
         self._route: Path | None = None  # the current route message
         self._route_input = None  # its RouteInput, and the deadline per vertex (ROS ns, 0 none)
         self._deadline_ns = np.zeros(0, dtype=np.int64)
@@ -129,43 +151,52 @@ class PlannerNode(LifecycleNode):
         self._status: DiagnosticArray | None = None
         self._latency_ms = 0.0
         self._configure_error = ""
-        # the solve is polled on the steady clock: with use_sim_time a simulator may hold its
-        # clock while a plan is being made
-        steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(POLL, self._poll, clock=steady)
-        self.create_timer(DIAGNOSTICS_PERIOD, self._repeat_diagnostics, clock=steady)
-        self.create_timer(POLL, self._check_replan)
         if self.get_parameter("autostart").value:
             if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
                 raise InputError(self._configure_error)
             self.trigger_activate()
 
     # lifecycle ---------------------------------------------------------------------------
-    def on_configure(self, state) -> TransitionCallbackReturn:
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Check the parameters; create the publishers and the (cancelled) timers; start the
+        solve process."""
         try:
-            check_params(self)
-            if not self.get_parameter("frame_id").value:
-                raise InputError("frame_id must not be empty")
-            if self.get_parameter("route_durability").value not in DURABILITY:
-                raise InputError(f"route_durability = "
-                                 f"{self.get_parameter('route_durability').value!r} is not "
-                                 f"one of {', '.join(DURABILITY)}")
+            self._check_configuration()
         except InputError as exc:
             self._configure_error = f"{NODE_NAME}: {exc}"
             self.get_logger().error(f"configure failed: {exc}")
             return TransitionCallbackReturn.FAILURE
         self._pubs = {
-            "setpoints": self.create_publisher(JointTrajectory, "setpoints", LATCHED),
-            "profile": self.create_publisher(Path, "speed_profile", LATCHED),
-            "status": self.create_publisher(DiagnosticArray, "plan_status", LATCHED),
-            "markers": self.create_publisher(MarkerArray, "plan_markers", LATCHED),
-            "diagnostics": self.create_publisher(DiagnosticArray, "/diagnostics", VOLATILE),
+            "setpoints": self.create_lifecycle_publisher(JointTrajectory, "setpoints", LATCHED),
+            "profile": self.create_lifecycle_publisher(Path, "speed_profile", LATCHED),
+            "status": self.create_lifecycle_publisher(DiagnosticArray, "plan_status", LATCHED),
+            "markers": self.create_lifecycle_publisher(MarkerArray, "plan_markers", LATCHED),
+            "diagnostics": self.create_lifecycle_publisher(DiagnosticArray, "/diagnostics",
+                                                           VOLATILE),
         }
+        # the solve is polled on the steady clock: with use_sim_time a simulator may hold its
+        # clock while a plan is being made; the replan check runs on the node's clock
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._periodic = [
+            self.create_timer(POLL, self._poll, clock=steady, autostart=False),
+            self.create_timer(DIAGNOSTICS_PERIOD, self._repeat_diagnostics, clock=steady,
+                              autostart=False),
+            self.create_timer(POLL, self._check_replan, autostart=False)]
         self._solver = SolveProcess()
-        return TransitionCallbackReturn.SUCCESS
+        return super().on_configure(state)
 
-    def on_activate(self, state) -> TransitionCallbackReturn:
-        self._active = True
+    def _check_configuration(self) -> None:
+        """InputError unless the parameters make a planner."""
+        check_params(self)
+        if not self.get_parameter("frame_id").value:
+            raise InputError("frame_id must not be empty")
+        durability = self.get_parameter("route_durability").value
+        if durability not in DURABILITY:
+            raise InputError(f"route_durability = {durability!r} is not one of "
+                             f"{', '.join(DURABILITY)}")
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Subscribe and start the timers; the base class enables the publishers."""
         qos = DURABILITY[self.get_parameter("route_durability").value]
         self._sub = [self.create_subscription(
             Path, "route", self._on_route, qos,
@@ -175,32 +206,45 @@ class PlannerNode(LifecycleNode):
                                      lambda m, side=side: self._temperature.__setitem__(
                                          side, m.temperature), VOLATILE)
             for side in ("left", "right")]
+        for timer in self._periodic:
+            timer.reset()
+        self._status = None  # /diagnostics says "waiting for a route" until one is planned
         self.get_logger().info(
             f"ready: waiting for routes (frame {self.get_parameter('frame_id').value}, "
             f"output_period {self.get_parameter('output_period').value} s)")
-        return TransitionCallbackReturn.SUCCESS
+        return super().on_activate(state)
 
-    def on_deactivate(self, state) -> TransitionCallbackReturn:
-        self._active = False
-        for sub in self._sub:
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Clear the latched plan and say `inactive` while the publishers are still enabled;
+        then the base class disables them."""
+        route = self._route
+        self._stop_serving()
+        if route is not None:
+            self._clear_outputs(route.header)
+            self._publish_status(route.header, "inactive", "deactivated: no plan served")
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._release()
+        return super().on_cleanup(state)
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._stop_serving()
+        self._release()
+        return super().on_shutdown(state)
+
+    def _stop_serving(self) -> None:
+        """Stop the timers, unsubscribe, cancel the solve and forget the route: the callbacks
+        that serve routes cannot run again until the next activate."""
+        for timer in self._periodic:
+            timer.cancel()
+        for sub in self._sub or ():
             self.destroy_subscription(sub)
         self._sub = None
-        self._solver.cancel()
-        if self._route is not None:
-            self._clear_outputs(self._route.header)
-            self._publish_status(self._route.header, "inactive", "deactivated: no plan served")
+        if self._solver is not None:
+            self._solver.cancel()
         self._route, self._plan, self._params, self._job = None, None, None, {}
-        self._odom = None
-        return TransitionCallbackReturn.SUCCESS
-
-    def on_cleanup(self, state) -> TransitionCallbackReturn:
-        self._release()
-        return TransitionCallbackReturn.SUCCESS
-
-    def on_shutdown(self, state) -> TransitionCallbackReturn:
-        self._active = False
-        self._release()
-        return TransitionCallbackReturn.SUCCESS
+        self._odom, self._clock_wait = None, False
 
     def _close_solver(self) -> None:
         if self._solver is not None:
@@ -208,14 +252,18 @@ class PlannerNode(LifecycleNode):
             self._solver = None
 
     def _release(self) -> None:
+        """Destroy what configure made: the solve process, the timers and the publishers."""
         self._close_solver()
+        for timer in self._periodic:
+            self.destroy_timer(timer)
+        self._periodic = []
         for pub in self._pubs.values():
-            self.destroy_publisher(pub)
+            self.destroy_lifecycle_publisher(pub)
         self._pubs = {}
 
-    def destroy_node(self):
+    def destroy_node(self) -> None:
         self._close_solver()
-        return super().destroy_node()
+        super().destroy_node()
 
     # parameters --------------------------------------------------------------------------
     def params(self) -> Params:
@@ -228,7 +276,7 @@ class PlannerNode(LifecycleNode):
         return validate_changes(self, changes)
 
     def _on_parameters_set(self, changes) -> None:
-        if not self._active or self._route is None:
+        if self._route is None:  # inactive (no route while inactive), or no route yet
             return
         names = {p.name for p in changes}
         core = any(n.partition(".")[0] in SECTIONS for n in names)
@@ -253,8 +301,6 @@ class PlannerNode(LifecycleNode):
                                      message=text)]))
 
     def _on_route(self, msg: Path) -> None:
-        if not self._active:
-            return
         if self._solver.busy and self._job.get("kind") == "planned":
             self._publish_status(self._route.header, "superseded",
                                  f"superseded by the route stamped {stamp_text(msg.header.stamp)}")
@@ -344,7 +390,7 @@ class PlannerNode(LifecycleNode):
     def _check_replan(self) -> None:
         period = self.get_parameter("replan_period").value
         now = self._now_ns() / 1e9
-        if (not self._active or period <= 0 or self._plan is None or self._solver.busy
+        if (period <= 0 or self._plan is None or self._solver.busy
                 or now - self._last_check < period):
             return
         self._last_check = now
@@ -393,8 +439,6 @@ class PlannerNode(LifecycleNode):
         return True
 
     def _poll(self) -> None:
-        if self._solver is None or not self._active:
-            return
         if self._clock_wait and self._now_ns() != 0:
             self._start_plan()
         outcome = self._solver.poll()
@@ -480,7 +524,7 @@ class PlannerNode(LifecycleNode):
     def _repeat_diagnostics(self) -> None:
         if self._status is not None:
             self._publish_diagnostics(self._status)
-        elif self._active:
+        else:
             self._publish_diagnostics(DiagnosticArray(status=[DiagnosticStatus(
                 name=STATUS_NAME, hardware_id=NODE_NAME, level=DiagnosticStatus.OK,
                 message="waiting for a route",

@@ -46,6 +46,18 @@ def check_arrive_by(value, name: str = "arrive_by") -> float | None:
 
 
 class RoutePublisherNode(Node):
+    """Publishes one route, once, at construction (a plain node, not a lifecycle node).
+
+    Subscribes: nothing. Publishes: `route` (nav_msgs/Path, reliable and transient-local, so
+    a planner that starts later still gets it; the last pose stamped with the deadline).
+    Parameters: `route` (reference, a .csv of x,y in m or a .geojson), `frame_id` and
+    `arrive_by` (s after the route's stamp, 'null' for none).
+
+    Not a lifecycle node: it has no timer and nothing to configure or serve; its one message
+    is latched by DDS. A lifecycle publisher would drop that message until a manager (which
+    the launch file does not run) activated the node.
+    """
+
     def __init__(self, route: str | None = None, stamp: Time | None = None,
                  arrive_by: float | None = None, **kwargs):
         """`stamp`: the route's stamp (default: now on this node's clock)."""
