@@ -43,7 +43,8 @@ def ros():
 def planned(ros, route_msg, count=1):
     """The `count`-th planned status, which must belong to `route_msg`."""
     status = ros.wait_state("planned", count)
-    assert values(status)["route_stamp"] == stamp_text(route_msg.header.stamp)
+    assert values(status)["route_stamp"] == stamp_text(route_msg.header.stamp), \
+        "the plan published is another route's"
     ros.spin_for(0.3)  # the setpoints were published just before the status
     return status
 
@@ -55,7 +56,9 @@ def test_setpoints_and_status_carry_the_plans_values(ros):
     ref = resample(plan, ros.planner.get_parameter("output_period").value)
     traj = ros.got["setpoints"][-1]
     effort = np.array([p.effort for p in traj.points])
-    np.testing.assert_allclose(times(traj), ref["t"], atol=1e-6)
+    np.testing.assert_allclose(times(traj), ref["t"], atol=1e-6)  # every setpoint point
+    np.testing.assert_allclose([p.positions[0] for p in traj.points], ref["s"], atol=1e-6)
+    np.testing.assert_allclose([p.velocities[0] for p in traj.points], ref["v"], atol=1e-4)
     # per setpoint and per side: joint 1 is the left motor, joint 2 the right
     np.testing.assert_allclose(effort[:, 1], ref["torque_left"], rtol=1e-6, atol=1e-2)
     np.testing.assert_allclose(effort[:, 2], ref["torque_right"], rtol=1e-6, atol=1e-2)
@@ -63,6 +66,11 @@ def test_setpoints_and_status_carry_the_plans_values(ros):
     assert np.abs(ref["torque_right"] - ref["torque_left"]).max() > 500.0  # the sides differ
     kv = values(status)
     assert status.status[0].level == DiagnosticStatus.OK
+    assert status.header.frame_id == msg.header.frame_id == kv["route_frame_id"] == "map"
+    assert stamp_text(status.header.stamp) == stamp_text(msg.header.stamp)
+    assert kv["setpoints_stamp"] == stamp_text(traj.header.stamp)  # the plan's t = 0
+    # ms: the node's latency (route received to plan published) contains the solve
+    assert 0.0 < float(kv["solve_time_ms"]) < float(kv["latency_ms"]) < 120e3
     for key in STATUS_KEYS:
         assert float(kv[key]) == pytest.approx(plan.summary[key], rel=1e-6), key
     assert int(kv["n_points"]) == plan.grid.n_points
