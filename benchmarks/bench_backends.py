@@ -30,8 +30,8 @@ def run(route, params: Params, repeats: int) -> tuple[float, dict, list]:
     solves: list = []
     real = sequential.solve
 
-    def recording(*args, **kwargs):
-        sol = real(*args, **kwargs)
+    def recording(request):
+        sol = real(request)
         solves.append(sol)
         return sol
 

@@ -52,16 +52,17 @@ def shared_file(*parts: str) -> Path:
 
 
 def watch_solves(monkeypatch, alter=None) -> list:
-    """Wraps the planner's convex solve (plan.solve) for one test: returns the list that
-    collects (kwargs, answer) of each solve, in order; alter(k, answer), if given, replaces
-    the k-th answer (k from 1) before the planner sees it, and that is what is collected."""
+    """Wraps the planner's convex solve (plan.sequential.solve) for one test: returns the list
+    that collects (request, answer) of each solve (solve.problem.Request), in order;
+    alter(k, answer), if given, replaces the k-th answer (k from 1) before the planner sees
+    it, and that is what is collected."""
     seen, real = [], plan_sequential.solve
 
-    def watched(*args, **kwargs):
-        answer = real(*args, **kwargs)
+    def watched(request):
+        answer = real(request)
         if alter is not None:
             answer = alter(len(seen) + 1, answer)
-        seen.append((kwargs, answer))
+        seen.append((request, answer))
         return answer
 
     monkeypatch.setattr(plan_sequential, "solve", watched)

@@ -10,6 +10,8 @@ end must reach the reference's optimum to 1e-6 relative with the same status.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from conftest import PAPER
@@ -23,7 +25,7 @@ from taxi_planner.route.load import RouteInput
 from taxi_planner.route.reference import ReferenceRoute
 from taxi_planner.solve import conic, problem
 from taxi_planner.solve.backends import AUTO, BACKENDS, backend
-from taxi_planner.solve.problem import LIMIT_WEIGHT, SMOOTHING
+from taxi_planner.solve.problem import LIMIT_WEIGHT, SMOOTHING, Request
 
 REFERENCE = "cvxpy"
 # reach solves the time-optimal case only, and test_reach holds it to the reference there.
@@ -51,18 +53,18 @@ class _Enough(Exception):
 
 
 def recorded_solves(route: RouteInput, params: Params, monkeypatch,
-                    count: int | None = None) -> list[tuple]:
-    """The (args, kwargs) of every convex solve that planning the route poses (the sequential
+                    count: int | None = None) -> list[Request]:
+    """The request of every convex solve that planning the route poses (the sequential
     loop's and the diagnosis's), or of the first `count`, solved along the way by the
     reference (so that the problems do not depend on the back ends under test)."""
     calls = []
     real = plan_sequential.solve
 
-    def recording(*args, **kwargs):
+    def recording(request):
         if len(calls) == count:
             raise _Enough
-        calls.append((args, kwargs))
-        return real(*args, **kwargs)
+        calls.append(request)
+        return real(request)
 
     with monkeypatch.context() as patch:
         patch.setattr(plan_sequential, "solve", recording)
@@ -74,11 +76,11 @@ def recorded_solves(route: RouteInput, params: Params, monkeypatch,
     return calls
 
 
-def solver_objective(call, sol) -> float:
+def solver_objective(call: Request, sol) -> float:
     """The objective each back end minimises (cvxpy_backend.solve): eq. (33) over its scale,
     plus the elastic and limit penalties and the smoothing term, at the solution."""
-    grid, _, params, epsilon = call[0][:4]
-    elastic = call[1].get("elastic") or 0.0
+    grid, params, epsilon = call.grid, call.params, call.epsilon
+    elastic = call.elastic or 0.0
     cost_scale = (epsilon + (1 - epsilon) * params.apu.idle_fuel_flow) * (
         (grid.s[-1] - grid.s[0]) / grid.speed_limit.max())  # a start state: s[0] > 0
     return float(sol.objective / cost_scale
@@ -87,19 +89,18 @@ def solver_objective(call, sol) -> float:
                  + SMOOTHING * np.abs(np.diff(sol.a)).sum())
 
 
-def tight(call):
+def tight(call: Request) -> Request:
     """The recorded solve at TIGHT tolerances (its params' solver section)."""
-    args, kwargs = call
-    return (*args[:2], args[2].replace("solver", **TIGHT), *args[3:]), kwargs
+    return dataclasses.replace(call, params=call.params.replace("solver", **TIGHT))
 
 
 def same_optimum(call, status: str = "optimal", others: list[str] = OTHERS):
     """Every back end against the reference on one recorded solve, at TIGHT tolerances: the
     reference's status is `status`; each back end's status, its objective and its solver
     objective (with the penalties; 1e-6 relative) are the same."""
-    args, kwargs = tight(call)
-    ref = backend(REFERENCE)(*args, **kwargs)
-    sols = {name: backend(name)(*args, **kwargs) for name in others}
+    request = tight(call)
+    ref = backend(REFERENCE)(request)
+    sols = {name: backend(name)(request) for name in others}
     assert ref.status == status
     for name, sol in sols.items():
         assert sol.status == ref.status, name
@@ -148,12 +149,12 @@ def loop_calls():
 
 def test_first_and_later_solves_of_the_sequential_loop(loop_calls):
     first, later = loop_calls[0], loop_calls[-1]
-    limits = later[1]["limits"]
+    limits = later.limits
     # the later solve carries every kind of limit row
     assert limits.thermal is not None and limits.dt_tangent is not None
     assert limits.steering is not None
     assert sum(steps.size for steps, _ in limits.reversal) > 0
-    assert later[1]["tangent_at"] is not None and later[1]["elastic"] is not None
+    assert later.tangent_at is not None and later.elastic is not None
     for call in (first, later):
         ref, sols = same_optimum(call)
         for sol in sols.values():
@@ -166,7 +167,7 @@ def test_elastic_solve_with_slack(monkeypatch):
     the elastic optimum and on the slack."""
     params = Params().replace("motor", torque_max=2450.0)
     call = recorded_solves(CORNERS, params, monkeypatch, 1)[0]
-    assert call[1]["elastic"] is not None
+    assert call.elastic is not None
     ref, sols = same_optimum(call)
     assert ref.slack.max() > 0.1
     for sol in sols.values():
@@ -198,8 +199,8 @@ def test_whole_plans_agree(name):
 
 def test_conic_problem_has_the_declared_form(reference_calls):
     """Nonnegative rows, then second-order cones, no equalities; the layout covers x."""
-    args, kwargs = reference_calls["default"]
-    problem, _ = conic.build(*args, **kwargs)
+    request = reference_calls["default"]
+    problem, _ = conic.build(request)
     rows, width = problem.A.shape
     assert problem.A.format == "csc" and problem.q.shape == (width,)
     assert problem.b.shape == (rows,) and problem.n_nonneg + sum(problem.soc_dims) == rows
@@ -207,7 +208,7 @@ def test_conic_problem_has_the_declared_form(reference_calls):
     covered = np.concatenate([np.arange(width)[where] for where in problem.layout.values()])
     assert np.array_equal(np.sort(covered), np.arange(width))
     # eliminated: the efforts, b at the two ends; kept: b inside, beta, the epigraphs
-    n = args[0].n_points
+    n = request.grid.n_points
     for name in ("b", "c"):  # b and its sqrt epigraph c only inside: the ends are fixed
         assert problem.layout[name].stop - problem.layout[name].start == n - 2
     assert {"beta", "c", "d", "sigma", "pos_l", "pos_r"} <= set(problem.layout)
@@ -257,21 +258,21 @@ def test_the_rows_left_out_hold_at_the_optimum(time_optimal_calls, monkeypatch, 
     from taxi_planner.route.schedule import rest_nodes
     from taxi_planner.solve import clarabel_backend
 
-    args, kwargs = time_optimal_calls[which]
-    grid, effort, params = args[:3]
-    pruned, _ = conic.build(*args, **kwargs)
-    sol = clarabel_backend.solve(*args, **kwargs)
+    request = time_optimal_calls[which]
+    grid, params = request.grid, request.params
+    pruned, _ = conic.build(request)
+    sol = clarabel_backend.solve(request)
     every_row = conic._abs_le_where
     monkeypatch.setattr(conic, "_abs_le_where", lambda cones, x, bound, rows: every_row(
         cones, x, bound, np.ones_like(rows, dtype=bool)))
-    full, _ = conic.build(*args, **kwargs)
-    ref = clarabel_backend.solve(*args, **kwargs)
+    full, _ = conic.build(request)
+    ref = clarabel_backend.solve(request)
     assert pruned.n_nonneg < full.n_nonneg
     assert sol.status == ref.status == "optimal"
     assert sol.objective == pytest.approx(ref.objective, rel=1e-6)
     mo, t_max = params.motor, params.motor.torque_max
     slack = 0.0 if sol.slack is None else sol.slack * t_max
-    tangent_at = kwargs["tangent_at"]
+    tangent_at = request.tangent_at
     factors = wheel_speed_factors(grid.curvature, params.aircraft)
     for torque, factor in zip((sol.torque_l, sol.torque_r), factors):
         assert np.all(np.abs(torque) <= t_max + slack + 1e-6 * t_max)

@@ -104,9 +104,9 @@ def corner_solve():
     calls = []
     real = plan_sequential.solve
 
-    def recording(*args, **kwargs):
-        calls.append((args, kwargs))
-        return real(*args, **kwargs)
+    def recording(request):
+        calls.append(request)
+        return real(request)
 
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(plan_sequential, "solve", recording)
@@ -117,8 +117,7 @@ def corner_solve():
 
 def test_problem_has_the_declared_form(corner_solve):
     """The layout's slices tile x in order, A has one row per cone entry."""
-    args, kwargs = corner_solve
-    problem, _ = conic.build(*args, **kwargs)
+    problem, _ = conic.build(corner_solve)
     rows, width = problem.A.shape
     assert rows == problem.n_nonneg + sum(problem.soc_dims) == problem.b.size
     assert width == problem.q.size
@@ -133,7 +132,6 @@ def test_a_repeated_pattern_of_one_grid_reuses_the_solver(corner_solve, monkeypa
     """Clarabel is set up once per pattern of one grid (the sequential loop's repeats) and
     updated with the values after that, to the same optimum; another grid object, or
     another pattern, gets a solver of its own, and its answer does not depend on the kept one."""
-    args, kwargs = corner_solve
     made = []
     real = clarabel_backend.clarabel.DefaultSolver
 
@@ -143,16 +141,17 @@ def test_a_repeated_pattern_of_one_grid_reuses_the_solver(corner_solve, monkeypa
 
     monkeypatch.setattr(clarabel_backend.clarabel, "DefaultSolver", counting)
     monkeypatch.setattr(clarabel_backend, "_REUSE", clarabel_backend._Reuse())
-    first = clarabel_backend.solve(*args, **kwargs)
-    again = clarabel_backend.solve(*args, **kwargs)
+    first = clarabel_backend.solve(corner_solve)
+    again = clarabel_backend.solve(corner_solve)
     assert len(made) == 1
     assert again.status == first.status == "optimal"
     assert again.objective == pytest.approx(first.objective, rel=1e-6)
     np.testing.assert_allclose(again.b, first.b, rtol=1e-4, atol=1e-4)
-    other_grid = dataclasses.replace(args[0])
-    other = clarabel_backend.solve(other_grid, *args[1:], **kwargs)
+    other_grid = dataclasses.replace(corner_solve.grid)
+    other = clarabel_backend.solve(dataclasses.replace(corner_solve, grid=other_grid))
     assert len(made) == 2 and other.objective == first.objective  # a fresh solve, the same
-    no_budget = clarabel_backend.solve(other_grid, *args[1:4], None, *args[5:], **kwargs)
+    no_budget = clarabel_backend.solve(dataclasses.replace(corner_solve, grid=other_grid,
+                                                           heat_limit=None))
     assert len(made) == 3 and no_budget.objective < first.objective  # a pattern of its own
     kept = clarabel_backend._REUSE
     del other_grid
@@ -162,8 +161,8 @@ def test_a_repeated_pattern_of_one_grid_reuses_the_solver(corner_solve, monkeypa
 def test_readout_of_a_solve(corner_solve):
     """The Solution's heats and drive fuel are eqs. (29) and (32) of its own arrays; an
     optimal_inaccurate answer is read out as an optimal one; the build time is a time."""
-    args, kwargs = corner_solve
-    grid, _, params, epsilon, heat_limit = args[:5]
+    grid, params = corner_solve.grid, corner_solve.params
+    epsilon, heat_limit = corner_solve.epsilon, corner_solve.heat_limit
     answer = {}
 
     def inaccurate(problem):
@@ -172,11 +171,11 @@ def test_readout_of_a_solve(corner_solve):
         return "optimal_inaccurate", x, spent
 
     t0 = time.perf_counter()
-    sol = conic.solve_with(inaccurate, *args, **kwargs)
+    sol = conic.solve_with(inaccurate, corner_solve)
     wall = time.perf_counter() - t0
     assert answer["status"] == "optimal" and sol.status == "optimal_inaccurate"
     assert 0 < sol.setup_time < wall
-    exact = clarabel_backend.solve(*args, **kwargs)
+    exact = clarabel_backend.solve(corner_solve)
     assert sol.objective == exact.objective
     dt = paper_model.interval_times(grid.s, np.maximum(sol.b, 0.0))
     ac, apu = params.aircraft, params.apu
@@ -222,12 +221,12 @@ def test_mixed_epsilon_matches_ipopt():
 def test_time_optimal_solve_has_no_fuel_terms(corner_solve):
     """epsilon 1: eq. (33) is the travel time alone, and the drive fuel is not modelled
     (0, as cvxpy_backend reports it)."""
-    args, kwargs = corner_solve
-    sol = clarabel_backend.solve(*args[:3], 1.0, None, *args[5:], **kwargs)
+    sol = clarabel_backend.solve(dataclasses.replace(corner_solve, epsilon=1.0,
+                                                     heat_limit=None))
     assert sol.status == "optimal"
     assert sol.drive_fuel == 0.0
     assert sol.objective == pytest.approx(sol.travel_time, rel=1e-12)
-    dt = paper_model.interval_times(args[0].s, np.maximum(sol.b, 0.0))
+    dt = paper_model.interval_times(corner_solve.grid.s, np.maximum(sol.b, 0.0))
     assert sol.travel_time == pytest.approx(dt.sum(), rel=1e-5)
 
 
@@ -241,7 +240,7 @@ def test_warm_motors_match_the_reference(monkeypatch):
     params = Params().replace("motor", temperature_max=mo.ambient_temperature + 25.0,
                               initial_temperature=mo.ambient_temperature + 15.0)
     call = recorded_solves(CORNERS, params, monkeypatch)[-1]
-    assert call[1]["limits"].thermal is not None
+    assert call.limits.thermal is not None
     ref, _ = same_optimum(call)
     assert ref.limit_slack["temperature"].max() < 1e-6
 
@@ -256,17 +255,17 @@ def test_start_state_matches_the_reference(monkeypatch):
     calls = []
     real = plan_sequential.solve
 
-    def recording(*args, **kwargs):
-        calls.append((args, kwargs))
-        return real(*args, **kwargs)
+    def recording(request):
+        calls.append(request)
+        return real(request)
 
     monkeypatch.setattr(plan_sequential, "solve", recording)
     params = Params().replace("planner", solver="cvxpy")
     plan_route(CORNERS, params, start=StartState(90.0, 5.0, -0.3))
     monkeypatch.undo()
     rows = [c for c in calls
-            if c[1]["limits"] is not None and c[1]["limits"].dt_tangent is not None]
-    assert rows and all(c[1]["limits"].start_acceleration == -0.3 for c in rows)
+            if c.limits is not None and c.limits.dt_tangent is not None]
+    assert rows and all(c.limits.start_acceleration == -0.3 for c in rows)
     for call in (rows[0], rows[-1]):
         ref, _ = same_optimum(call)
         assert ref.limit_slack["start_jerk"].max() < 1e-6

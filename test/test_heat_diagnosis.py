@@ -42,9 +42,9 @@ def fuel_solve_fails(monkeypatch):
     diagnosis's own solves are left alone."""
     real = plan_sequential.solve
 
-    def failing(grid, effort, params, epsilon, *args, **kwargs):
-        sol = real(grid, effort, params, epsilon, *args, **kwargs)
-        return dataclasses.replace(sol, status="solver_error") if epsilon == 0 else sol
+    def failing(request):
+        sol = real(request)
+        return dataclasses.replace(sol, status="solver_error") if request.epsilon == 0 else sol
 
     monkeypatch.setattr(plan_sequential, "solve", failing)
 

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -315,13 +316,13 @@ def test_cli_start_state_and_deadline_in_the_plan_json(tmp_path, capsys, unconst
 
 
 def _recorded(route: RouteInput, params: Params, monkeypatch) -> list:
-    """The (args, kwargs) of every convex solve of planning the route (cvxpy reference)."""
+    """The request of every convex solve of planning the route (cvxpy reference)."""
     calls = []
     real = plan_sequential.solve
 
-    def recording(*args, **kwargs):
-        calls.append((args, kwargs))
-        return real(*args, **kwargs)
+    def recording(request):
+        calls.append(request)
+        return real(request)
 
     monkeypatch.setattr(plan_sequential, "solve", recording)
     plan_route(route, params.replace("planner", solver="cvxpy"))
@@ -337,11 +338,11 @@ def test_back_ends_agree_on_deadline_and_stop_problems(monkeypatch, stop_plan):
     route = RouteInput(first_route.x, first_route.y, "corners", dwell=DWELL,
                        arrive_by=np.array([np.nan, np.nan, np.nan, np.nan, due]))
     calls = _recorded(route, Params(), monkeypatch)
-    for args, kwargs in (calls[0], calls[-1]):
-        args = (*args[:2], args[2].replace("solver", **TIGHT), *args[3:])
-        assert args[0].stops.size == 2 and args[0].deadline_nodes.size == 1
-        ref = backend("cvxpy")(*args, **kwargs)
-        mine = backend("clarabel")(*args, **kwargs)
+    for call in (calls[0], calls[-1]):
+        request = dataclasses.replace(call, params=call.params.replace("solver", **TIGHT))
+        assert request.grid.stops.size == 2 and request.grid.deadline_nodes.size == 1
+        ref = backend("cvxpy")(request)
+        mine = backend("clarabel")(request)
         assert ref.status == mine.status == "optimal"
         assert mine.objective == pytest.approx(ref.objective, rel=1e-6)
         assert mine.travel_time == pytest.approx(ref.travel_time, rel=1e-6)

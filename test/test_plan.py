@@ -415,7 +415,7 @@ def test_a_failed_sideslip_step_is_retried_with_a_halved_trust_region(monkeypatc
     solves = watch_solves(monkeypatch, lambda k, new: dataclasses.replace(
         new, status="solver_error") if k <= 2 else new)
     plan = plan_route(BEND, Params())
-    trusts = [kwargs["beta_trust"] for kwargs, _ in solves]
+    trusts = [request.beta_trust for request, _ in solves]
     full = plan_sequential.BETA_TRUST
     assert trusts[:5] == [full, full / 2, full / 4, full / 2, full]
     assert set(trusts[4:]) == {full}
@@ -428,8 +428,8 @@ def test_the_loop_reports_its_last_sideslip_change(monkeypatch):
     linearisation point to its answer (0.0 for the models without sideslip)."""
     solves = watch_solves(monkeypatch)
     plan = plan_route(BEND, Params())
-    kwargs, last = solves[-1]
-    point, beta = kwargs["beta_hat"], last.beta
+    request, last = solves[-1]
+    point, beta = request.beta_hat, last.beta
     assert plan.summary["sideslip_change_rad"] == float(np.max(np.abs(beta - point))) > 0.0
     line = plan_route(BEND, PAPER.replace("planner", power_model="line"))
     assert line.summary["sideslip_change_rad"] == 0.0

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -23,7 +24,7 @@ from taxi_planner.plan import plan_route
 from taxi_planner.route.load import RouteInput
 from taxi_planner.solve import backends, problem, reach
 from taxi_planner.solve.backends import backend
-from taxi_planner.solve.problem import LimitRows, TimeTangent
+from taxi_planner.solve.problem import LimitRows, SteeringRows, TimeTangent
 
 # Table II's time-optimal setup T (power line, eq. 28) and the paper model with the exact
 # power limit (12), whose sequential loop poses the tangents of (12) from its second solve;
@@ -39,10 +40,10 @@ STOP = RouteInput(np.linspace(0.0, 600.0, 7), np.zeros(7), "stop",
 
 def solve_all(call):
     """(reference, clarabel, reach) on one recorded solve, the conic ones at TIGHT tolerances."""
-    args, kwargs = tight(call)
-    ref = backend("cvxpy")(*args, **kwargs)
-    clar = backend("clarabel")(*args, **kwargs)
-    return ref, clar, reach.solve(*args, **kwargs)
+    request = tight(call)
+    ref = backend("cvxpy")(request)
+    clar = backend("clarabel")(request)
+    return ref, clar, reach.solve(request)
 
 
 @pytest.fixture(scope="module")
@@ -57,7 +58,7 @@ def t_calls(reference_route):
                                   "a hold-short stop"])
 def test_same_optimum_as_the_reference(t_calls, case):
     call = t_calls[case]
-    assert (call[1]["tangent_at"] is not None) == ("tangents" in case)
+    assert (call.tangent_at is not None) == ("tangents" in case)
     ref, clar, sol = solve_all(call)
     assert ref.status == clar.status == sol.status == "optimal"
     assert sol.objective == pytest.approx(ref.objective, rel=1e-6)
@@ -67,8 +68,8 @@ def test_same_optimum_as_the_reference(t_calls, case):
     assert np.all(sol.b >= clar.b - 1e-6 * b_max) and np.all(sol.b >= ref.b - 1e-6 * b_max)
     assert np.abs(sol.b - ref.b).max() < 1e-3 * b_max
     # its efforts are eqs. (23)-(25) of its own b, within every bound of its rows
-    grid, effort, params = call[0][:3]
-    cy, cx, g = reach.rows(grid, effort, params, call[1]["tangent_at"], b_max)
+    grid, effort, params = call.grid, call.effort, call.params
+    cy, cx, g = reach.rows(grid, effort, params, call.tangent_at, b_max)
     x = sol.b / b_max
     assert np.all(cy * x[1:, None] + cx * x[:-1, None] <= g + 1e-9)
     assert np.all(sol.b <= grid.speed_limit**2 * (1 + 1e-12))
@@ -98,8 +99,7 @@ def short_call(monkeypatch, speed_limit, speed):
 def test_a_slow_route_has_its_closed_form_time(monkeypatch):
     """At 0.4 m/s throughout (limit, start and end speed), 30 m take 75 s: every interval's
     v_k + v_k+1 = 0.8 m/s is small but not at rest, and the plan is optimal."""
-    args, kwargs = short_call(monkeypatch, 0.4, 0.4)
-    sol = reach.solve(*args, **kwargs)
+    sol = reach.solve(short_call(monkeypatch, 0.4, 0.4))
     assert sol.status == "optimal"
     assert sol.travel_time == pytest.approx(75.0, rel=1e-9)
     np.testing.assert_allclose(sol.b, 0.16, rtol=1e-9)
@@ -108,21 +108,21 @@ def test_a_slow_route_has_its_closed_form_time(monkeypatch):
 def test_neighbouring_stops_are_infeasible(t_calls):
     """Two hold-short stops on neighbouring nodes leave an interval at rest: no finite time
     (eq. 30), so reach says infeasible even though its passes find the profile."""
-    args, kwargs = t_calls["a hold-short stop"]
-    grid = args[0]
+    call = t_calls["a hold-short stop"]
+    grid = call.grid
     k = int(grid.stops[0])
     dwell = grid.dwell.copy()
     dwell[k + 1] = 10.0
     together = dataclasses.replace(grid, dwell=dwell)
-    assert reach.solve(together, *args[1:], **kwargs).status == "infeasible"
+    assert reach.solve(replace(call, grid=together)).status == "infeasible"
 
 
 def test_reported_times_are_the_calls_own(t_calls):
     """setup_time and solve_time are durations within the call: each non-negative, together
     no longer than the call's wall time."""
-    args, kwargs = t_calls["a hold-short stop"]
+    call = t_calls["a hold-short stop"]
     t0 = time.perf_counter()
-    sol = reach.solve(*args, **kwargs)
+    sol = reach.solve(call)
     wall = time.perf_counter() - t0
     assert sol.status == "optimal"
     assert 0.0 <= sol.setup_time and 0.0 <= sol.solve_time
@@ -137,8 +137,8 @@ def test_rows_are_the_bounds_of_each_interval(t_calls, tangents):
     within the power cap at b_k and at b_k+1 (eq. 28, or the tangents of (12): T_max at the
     hold-short stop). On the stop route, with a nose force made to depend on a (the
     model's does not), so that every coefficient of the rows is in play."""
-    args, _ = t_calls["a hold-short stop"]
-    grid, effort, params = args[:3]
+    call = t_calls["a hold-short stop"]
+    grid, effort, params = call.grid, call.effort, call.params
     ac, mo = params.aircraft, params.motor
     A = effort.A.copy()
     A[:, 2] = 0.5 * ac.nose_force_max / mo.torque_max * effort.A[:, 0]
@@ -189,23 +189,22 @@ def test_infeasible_problem_has_the_same_status(monkeypatch):
 def test_a_boundary_speed_above_its_speed_limit_is_infeasible(t_calls):
     """Route preparation refuses one before any solve; the solvers see the row
     v_0^2 <= limit^2 (34) with no variable in it, and say infeasible alike."""
-    args, kwargs = t_calls["reference T"]
-    grid, effort, params = args[:3]
-    fast = params.replace("planner", start_speed=float(grid.speed_limit[0]) + 0.5)
-    assert reach.solve(grid, effort, fast, *args[3:], **kwargs).status == "infeasible"
-    assert backend("clarabel")(grid, effort, fast, *args[3:], **kwargs).status == "infeasible"
+    call = t_calls["reference T"]
+    fast = replace(call, params=call.params.replace(
+        "planner", start_speed=float(call.grid.speed_limit[0]) + 0.5))
+    assert reach.solve(fast).status == "infeasible"
+    assert backend("clarabel")(fast).status == "infeasible"
 
 
 def test_a_start_above_its_limit_is_infeasible_where_the_rest_is_not(monkeypatch):
     """The same on a straight 30 m at 12 m/s from start to end (limit 15 m/s): only the start
     node's controllable set is empty; every other node's is bounded away from rest, so no
     interval at rest can give the infeasibility away instead."""
-    args, kwargs = short_call(monkeypatch, 15.0, 12.0)
-    grid, effort, params = args[:3]
-    assert reach.solve(*args, **kwargs).status == "optimal"
-    fast = params.replace("planner", start_speed=15.5)
-    assert reach.solve(grid, effort, fast, *args[3:], **kwargs).status == "infeasible"
-    assert backend("clarabel")(grid, effort, fast, *args[3:], **kwargs).status == "infeasible"
+    call = short_call(monkeypatch, 15.0, 12.0)
+    assert reach.solve(call).status == "optimal"
+    fast = replace(call, params=call.params.replace("planner", start_speed=15.5))
+    assert reach.solve(fast).status == "infeasible"
+    assert backend("clarabel")(fast).status == "infeasible"
 
 
 def test_plans_through_auto_use_reach_where_it_applies(monkeypatch, reference_route):
@@ -214,8 +213,8 @@ def test_plans_through_auto_use_reach_where_it_applies(monkeypatch, reference_ro
     used = []
     real = reach.solve
 
-    def spy(*args, **kwargs):
-        sol = real(*args, **kwargs)
+    def spy(request):
+        sol = real(request)
         used.append(sol.status)
         return sol
 
@@ -236,9 +235,9 @@ def test_exact_power_tangents_are_solved_by_reach(monkeypatch):
     said = []
     real = reach.solve
 
-    def spy(*args, **kwargs):
-        sol = real(*args, **kwargs)
-        said.append((sol.status, reach.why_unsupported(*args, **kwargs)))
+    def spy(request):
+        sol = real(request)
+        said.append((sol.status, reach.why_unsupported(request)))
         return sol
 
     monkeypatch.setattr(reach, "solve", spy)
@@ -254,15 +253,15 @@ def test_exact_power_tangents_are_solved_by_reach(monkeypatch):
 def test_auto_takes_a_conic_back_end_where_reach_declines(t_calls):
     """A solve reach declines (an effort row made not monotone in speed by hand): auto
     solves it with its conic back end, Clarabel, and says so."""
-    args, kwargs = t_calls["reference T"]
-    grid, effort, params = args[:3]
+    call = t_calls["reference T"]
+    effort, params = call.effort, call.params
     bent = type(effort)(effort.A.copy(), effort.B.copy(), effort.C)
     bent.A[10, 2], bent.B[10, 2] = 1e5, -1e5
-    auto = backends.solve(grid, bent, params.replace("planner", solver="auto"), *args[3:],
-                          **kwargs)
-    direct = backends.solve(grid, bent, params.replace("planner", solver="clarabel"),
-                            *args[3:], **kwargs)
-    assert reach.solve(grid, bent, params, *args[3:], **kwargs).status == reach.UNSUPPORTED
+    auto = backends.solve(replace(call, effort=bent,
+                                  params=params.replace("planner", solver="auto")))
+    direct = backends.solve(replace(call, effort=bent,
+                                    params=params.replace("planner", solver="clarabel")))
+    assert reach.solve(replace(call, effort=bent)).status == reach.UNSUPPORTED
     assert auto.backend == backends.AUTO == direct.backend == "clarabel"
     assert auto.status == "optimal"
     assert auto.objective == pytest.approx(direct.objective, rel=1e-6)
@@ -275,56 +274,55 @@ def test_auto_takes_a_conic_back_end_where_reach_declines(t_calls):
 def test_other_problems_are_refused(t_calls, change, reason):
     """reach answers any other call 'unsupported'; named explicitly it is an InputError
     that says why, never a wrong answer."""
-    args, kwargs = t_calls["reference T"]
-    grid, effort, params, epsilon, heat = args[:5]
-    epsilon, heat = change.get("epsilon", epsilon), change.get("heat_limit", heat)
-    assert reach.solve(grid, effort, params, epsilon, heat, **kwargs).status == "unsupported"
-    assert reason in reach.why_unsupported(grid, effort, params, epsilon, heat, **kwargs)
-    named = params.replace("planner", solver="reach")
+    call = replace(t_calls["reference T"], **change)
+    assert reach.solve(call).status == "unsupported"
+    assert reason in reach.why_unsupported(call)
+    named = replace(call, params=call.params.replace("planner", solver="reach"))
     with pytest.raises(InputError, match=f"planner.solver = reach .*{reason}"):
-        backends.solve(grid, effort, named, epsilon, heat, **kwargs)
+        backends.solve(named)
 
 
 def test_flyability_limit_rows_are_refused(t_calls):
     """A jerk or steering-rate limit brings rate rows (on the interval-time tangent), which
     couple three nodes: reach refuses the call; without those limits the tangent alone is
     not a row and reach solves it."""
-    args, kwargs = t_calls["reference T"]
-    grid, effort, params = args[:3]
-    n = grid.n_points
+    call = t_calls["reference T"]
+    n = call.grid.n_points
     tangent = TimeTangent(dt=np.ones(n - 1), slope_start=np.zeros(n - 1),
                           slope_end=np.zeros(n - 1), b=np.ones(n))
-    rated = {**kwargs, "limits": LimitRows(dt_tangent=tangent)}
-    assert reach.solve(grid, effort, params, *args[3:], **rated).status == "optimal"
+    rated = replace(call, limits=LimitRows(dt_tangent=tangent))
+    assert reach.solve(rated).status == "optimal"
     for section, key in (("planner", "jerk_max"), ("aircraft", "steering_rate_max")):
-        limited = params.replace(section, **{key: 0.5})
-        assert reach.solve(grid, effort, limited, *args[3:], **rated).status == "unsupported"
-        assert reach.why_unsupported(grid, effort, limited, *args[3:], **rated) == (
+        limited = replace(rated, params=call.params.replace(section, **{key: 0.5}))
+        assert reach.solve(limited).status == "unsupported"
+        assert reach.why_unsupported(limited) == (
             "flyability limit rows")
 
 
 def _stop_call_with(t_calls, change):
     """The stop route's call with one more feature that reach does not solve."""
-    args, kwargs = t_calls["a hold-short stop"]
-    grid, effort, params = args[:3]
+    call = t_calls["a hold-short stop"]
+    grid, effort, params = call.grid, call.effort, call.params
     n = grid.n_points
     if change == "steering":
-        kwargs = {**kwargs, "limits": LimitRows(steering=tuple(np.zeros(n - 1) for _ in range(7)))}
-        params = params.replace("aircraft", steering_angle_max=0.5)
-    elif change == "reversal":
+        zeros = np.zeros(n - 1)
+        steering = SteeringRows(angle=zeros, d_force=zeros, d_beta=zeros, d_dbeta=zeros,
+                                force=zeros, beta=zeros, dbeta=zeros)
+        return replace(call, limits=LimitRows(steering=steering),
+                       params=params.replace("aircraft", steering_angle_max=0.5))
+    if change == "reversal":
         steps = (np.array([3]), np.array([1.0]))
-        kwargs = {**kwargs, "limits": LimitRows(reversal=(steps, (np.zeros(0, int),
-                                                                  np.zeros(0))))}
-    elif change == "elastic":
-        kwargs = {**kwargs, "elastic": 1.0}
-    elif change == "sideslip":
-        effort = EffortMap(effort.A, effort.B, effort.C, D_beta=np.zeros_like(effort.A),
-                           D_dbeta=np.zeros_like(effort.A))
-    elif change == "deadline":
-        due = np.full(n, np.nan)
-        due[-1] = 1e3
-        grid = dataclasses.replace(grid, deadline=due)
-    return (grid, effort, params, *args[3:]), kwargs
+        return replace(call, limits=LimitRows(reversal=(steps, (np.zeros(0, int),
+                                                                np.zeros(0)))))
+    if change == "elastic":
+        return replace(call, elastic=1.0)
+    if change == "sideslip":
+        return replace(call, effort=EffortMap(effort.A, effort.B, effort.C,
+                                              D_beta=np.zeros_like(effort.A),
+                                              D_dbeta=np.zeros_like(effort.A)))
+    due = np.full(n, np.nan)  # a deadline
+    due[-1] = 1e3
+    return replace(call, grid=dataclasses.replace(grid, deadline=due))
 
 
 @pytest.mark.parametrize("change, reason", [
@@ -338,24 +336,26 @@ def test_other_rows_are_refused(t_calls, change, reason):
     """Steering-angle rows (with a steering-angle bound), reversal rows, elastic bounds, a
     free sideslip and deadlines each make conic.build add rows that reach does not have:
     it answers 'unsupported' and says why."""
-    args, kwargs = _stop_call_with(t_calls, change)
-    assert reach.solve(*args, **kwargs).status == "unsupported"
-    assert reason in reach.why_unsupported(*args, **kwargs)
+    call = _stop_call_with(t_calls, change)
+    assert reach.solve(call).status == "unsupported"
+    assert reason in reach.why_unsupported(call)
 
 
 def test_limit_rows_that_add_no_rows_are_solved(t_calls):
     """Steering rows without a steering-angle bound, and reversal rows with no steps, add
     no row to conic.build's problem (conic.build): reach solves those calls, with the plain
     call's optimum."""
-    args, kwargs = t_calls["a hold-short stop"]
-    n = args[0].n_points
-    plain = reach.solve(*args, **kwargs)
+    call = t_calls["a hold-short stop"]
+    n = call.grid.n_points
+    plain = reach.solve(call)
     empty = (np.zeros(0, int), np.zeros(0))
-    for limits in (LimitRows(steering=tuple(np.zeros(n - 1) for _ in range(7))),
-                   LimitRows(reversal=(empty, empty))):
-        assert args[2].aircraft.steering_angle_max is None
-        assert reach.why_unsupported(*args, **{**kwargs, "limits": limits}) is None
-        sol = reach.solve(*args, **{**kwargs, "limits": limits})
+    zeros = np.zeros(n - 1)
+    steering = SteeringRows(angle=zeros, d_force=zeros, d_beta=zeros, d_dbeta=zeros,
+                            force=zeros, beta=zeros, dbeta=zeros)
+    for limits in (LimitRows(steering=steering), LimitRows(reversal=(empty, empty))):
+        assert call.params.aircraft.steering_angle_max is None
+        assert reach.why_unsupported(replace(call, limits=limits)) is None
+        sol = reach.solve(replace(call, limits=limits))
         assert sol.status == plain.status == "optimal"
         np.testing.assert_array_equal(sol.b, plain.b)
 
@@ -365,9 +365,9 @@ def test_the_lattice_check_judges_the_calls_own_power_caps(t_calls):
     whose torque's acceleration term (A / 2 ds - B / 2) lies between the two slopes is a
     lattice under the line but not under the tangents (the cap row at b_k then rises with
     both b_k and b_k+1): why_unsupported must judge the tangents the call has, as solve."""
-    args, kwargs = t_calls["first turn, tangents of (12)"]
-    grid, effort, params = args[:3]
-    tangent_at = kwargs["tangent_at"]
+    call = t_calls["first turn, tangents of (12)"]
+    grid, effort, params = call.grid, call.effort, call.params
+    tangent_at = call.tangent_at
     slopes = np.column_stack([problem.power_tangent(tangent_at, factor, params)[1]
                               for factor in wheel_speed_factors(grid.curvature, params.aircraft)])
     j = int(np.argmax(slopes[:-1].min(axis=1)))
@@ -379,20 +379,20 @@ def test_the_lattice_check_judges_the_calls_own_power_caps(t_calls):
     b_ref = float(grid.speed_limit.max()) ** 2
     line = reach.rows(grid, bent, params, None, b_ref)
     assert reach._not_lattice(grid, line[0], line[1]) is None  # the line alone would pass
-    assert reach.solve(grid, bent, *args[2:], **kwargs).status == "unsupported"
-    assert "not monotone in speed" in reach.why_unsupported(grid, bent, *args[2:], **kwargs)
+    assert reach.solve(replace(call, effort=bent)).status == "unsupported"
+    assert "not monotone in speed" in reach.why_unsupported(replace(call, effort=bent))
 
 
 def test_rows_not_monotone_in_speed_are_refused(t_calls):
     """An interval whose nose-gear row is not monotone in speed (here made so by hand) is
     not a lattice: the greatest profile need not exist, so reach declines, and says where
     (that interval's s, one interval); also where the row is only barely not monotone."""
-    args, kwargs = t_calls["reference T"]
-    grid, effort, params = args[:3]
+    call = t_calls["reference T"]
+    grid, effort, params = call.grid, call.effort, call.params
     bent = type(effort)(effort.A.copy(), effort.B.copy(), effort.C)
     bent.A[10, 2], bent.B[10, 2] = 1e5, -1e5  # F_yf rises with a, falls with b
-    assert reach.solve(grid, bent, params, *args[3:], **kwargs).status == "unsupported"
-    why = reach.why_unsupported(grid, bent, params, *args[3:], **kwargs)
+    assert reach.solve(replace(call, effort=bent)).status == "unsupported"
+    why = reach.why_unsupported(replace(call, effort=bent))
     assert f"an effort row at s = {grid.s[10]:.1f} m is not monotone in speed" in why
     assert f"(1 of {grid.n_points - 1} intervals)" in why
     # barely so: the nose-gear row at b_k rises with x_k and x_k+1 by 0.1 and 0.01 of its
@@ -402,18 +402,17 @@ def test_rows_not_monotone_in_speed_are_refused(t_calls):
     force = params.aircraft.nose_force_max
     slight.A[20, 2] = 0.01 * 2 * grid.ds[20] * force / b_ref
     slight.B[20, 2] = 0.11 * force / b_ref
-    cy, cx, _ = reach.rows(grid, slight, params, kwargs["tangent_at"], b_ref)
+    cy, cx, _ = reach.rows(grid, slight, params, call.tangent_at, b_ref)
     assert 0.0 < (cy * cx)[20].max() < 1.0
-    assert reach.solve(grid, slight, params, *args[3:], **kwargs).status == "unsupported"
-    assert f"s = {grid.s[20]:.1f} m" in reach.why_unsupported(grid, slight, params, *args[3:],
-                                                              **kwargs)
+    assert reach.solve(replace(call, effort=slight)).status == "unsupported"
+    assert f"s = {grid.s[20]:.1f} m" in reach.why_unsupported(replace(call, effort=slight))
 
 
 @pytest.mark.skipif(not hasattr(reach._passes, "py_func"),
                     reason="numba is not installed (or disabled): only the Python passes run")
 def test_compiled_passes_are_the_python_ones(t_calls):
-    args, kwargs = t_calls["reference T"]
-    grid, effort, params = args[:3]
+    call = t_calls["reference T"]
+    grid, effort, params = call.grid, call.effort, call.params
     b_ref = float(grid.speed_limit.max()) ** 2
     cy, cx, g = reach.rows(grid, effort, params, None, b_ref)
     lo, hi = np.zeros(grid.n_points), grid.speed_limit**2 / b_ref

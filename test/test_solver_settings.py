@@ -4,6 +4,8 @@ as a solver stop (a VerificationError that names the status), never a crash or a
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -66,8 +68,8 @@ def test_a_solve_stopped_at_a_limit_is_a_solver_stop(change, status, monkeypatch
     seen = []
     real = plan_sequential.solve
 
-    def watched(*args, **kwargs):
-        seen.append(real(*args, **kwargs))
+    def watched(request):
+        seen.append(real(request))
         return seen[-1]
 
     monkeypatch.setattr(plan_sequential, "solve", watched)
@@ -85,9 +87,9 @@ def test_a_kept_solver_is_reused_only_with_its_own_settings(monkeypatch):
     calls = []
     real = plan_sequential.solve
 
-    def recording(*args, **kwargs):
-        calls.append((args, kwargs))
-        return real(*args, **kwargs)
+    def recording(request):
+        calls.append(request)
+        return real(request)
 
     monkeypatch.setattr(plan_sequential, "solve", recording)
     plan_route(LINE, Params().replace("planner", solver="clarabel"))
@@ -101,11 +103,11 @@ def test_a_kept_solver_is_reused_only_with_its_own_settings(monkeypatch):
 
     monkeypatch.setattr(clarabel_backend.clarabel, "DefaultSolver", counting)
     monkeypatch.setattr(clarabel_backend, "_REUSE", clarabel_backend._Reuse())
-    args, kwargs = calls[-1]
-    first = clarabel_backend.solve(*args, **kwargs)
-    again = clarabel_backend.solve(*args, **kwargs)
+    call = calls[-1]
+    first = clarabel_backend.solve(call)
+    again = clarabel_backend.solve(call)
     assert len(made) == 1 and again.status == first.status == "optimal"
-    stopped = clarabel_backend.solve(*args[:2], args[2].replace("solver", max_iterations=1.0),
-                                     *args[3:], **kwargs)
+    stopped = clarabel_backend.solve(dataclasses.replace(
+        call, params=call.params.replace("solver", max_iterations=1.0)))
     assert len(made) == 2 and stopped.status == "iteration_limit"
     assert made[1].max_iter == 1

@@ -44,7 +44,15 @@ from ..route.geometry import Grid
 from ..route.operators import midpoints
 from ..route.schedule import rest_nodes
 from ..solve.backends import solve
-from ..solve.problem import BETA_TRUST, LimitRows, Solution, SteeringRows, TimeTangent
+from ..solve.problem import (
+    BETA_TRUST,
+    CoolingRows,
+    LimitRows,
+    Request,
+    Solution,
+    SteeringRows,
+    TimeTangent,
+)
 from .verify import RESIDUAL_TOL, dynamics_error, exact_limits, limit_problems
 from .warm import ReversalRows, Seed
 
@@ -190,8 +198,10 @@ def limit_rows(grid: Grid, params: Params, b_hat: np.ndarray, force_hat: np.ndar
     ac, pl = params.aircraft, params.planner
     dt0, g_lo, g_hi = model.interval_time_tangent(grid.s, b_hat, rest_nodes(grid, pl))
     tangent = TimeTangent(dt=dt0, slope_start=g_lo, slope_end=g_hi, b=b_hat)
-    thermal_rows = (model.cooling_factors(dt0, params.motor)
-                    if thermal and pl.thermal_limit == "temperature" else None)
+    thermal_rows = None
+    if thermal and pl.thermal_limit == "temperature":
+        decay, gain = model.cooling_factors(dt0, params.motor)
+        thermal_rows = CoolingRows(decay=decay, gain=gain)
     steering = None
     if ac.steering_angle_max is not None or ac.steering_rate_max is not None:
         kappa = model.interval_curvature(grid.s, grid.curvature)[0]
@@ -223,10 +233,12 @@ def _solve_at(grid: Grid, params: Params, point: Point, learnt: Learnt, trust: f
                         point.nose_force, point.slip, thermal=learnt.thermal)
     limits = dataclasses.replace(limits, start_acceleration=start_acceleration,
                                  reversal=_reversal_arrays(learnt.reversal))
-    sol = solve(grid, effort, params, pl.epsilon, pl.heat_limit,
-                tangent_at=point.tangent if pl.power_model == "exact" else None,
-                elastic=ELASTIC_WEIGHT if sideslip else None,
-                beta_hat=point.beta if sideslip else None, beta_trust=trust, limits=limits)
+    sol = solve(Request(grid=grid, effort=effort, params=params, epsilon=pl.epsilon,
+                        heat_limit=pl.heat_limit,
+                        tangent_at=point.tangent if pl.power_model == "exact" else None,
+                        elastic=ELASTIC_WEIGHT if sideslip else None,
+                        beta_hat=point.beta if sideslip else None, beta_trust=trust,
+                        limits=limits))
     return effort, sol
 
 

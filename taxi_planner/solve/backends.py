@@ -1,8 +1,8 @@
 """The solver back ends of eq. (33), by the name `planner.solver` gives (params.SOLVERS).
 
-Each takes the arguments of cvxpy_backend.solve and returns its Solution. A new back end is
-one entry in BACKENDS (and its name in params.SOLVERS); one that solves conic.ConicProblem
-data is `"name": functools.partial(conic.solve_with, its_conic_solver)` (conic.ConicSolver).
+Each takes a problem.Request and returns its Solution. A new back end is one entry in
+BACKENDS (and its name in params.SOLVERS); one that solves conic.ConicProblem data is
+`"name": functools.partial(conic.solve_with, its_conic_solver)` (conic.ConicSolver).
 """
 
 from __future__ import annotations
@@ -11,22 +11,19 @@ import dataclasses
 from collections.abc import Callable
 
 from ..errors import InputError
-from ..model.vehicle import EffortMap
-from ..params import Params
-from ..route.geometry import Grid
 from . import clarabel_backend, reach
-from .problem import Solution
+from .problem import Request, Solution
 
 
-def _cvxpy(*args, **kwargs) -> Solution:
+def _cvxpy(request: Request) -> Solution:
     """cvxpy_backend.solve, imported on first use: cvxpy's import (0.6-0.7 s on a quiet
     machine, scipy.stats with it) is then paid only by those who plan with the reference model."""
     from . import cvxpy_backend
 
-    return cvxpy_backend.solve(*args, **kwargs)
+    return cvxpy_backend.solve(request)
 
 
-BACKENDS: dict[str, Callable[..., Solution]] = {
+BACKENDS: dict[str, Callable[[Request], Solution]] = {
     "clarabel": clarabel_backend.solve,  # direct scipy.sparse build, Clarabel
     "cvxpy": _cvxpy,  # the readable reference model
     "reach": reach.solve,  # the time-optimal case only, exactly, in two passes (reach.py)
@@ -36,25 +33,25 @@ BACKENDS: dict[str, Callable[..., Solution]] = {
 AUTO = "clarabel"
 
 
-def backend(name: str) -> Callable[..., Solution]:
+def backend(name: str) -> Callable[[Request], Solution]:
     """The solve function of a back end's name (of BACKENDS; solve resolves auto)."""
     return BACKENDS[name]
 
 
-def solve(grid: Grid, effort: EffortMap, params: Params, *args, **kwargs) -> Solution:
-    """cvxpy_backend.solve's problem, by the back end params.planner.solver names.
+def solve(request: Request) -> Solution:
+    """The request's solve, by the back end its params.planner.solver names.
 
     auto: reach where the call is its time-optimal case (reach.py), else AUTO (Clarabel).
     reach named for any other call is an InputError that says why (one line)."""
-    name = params.planner.solver
+    name = request.params.planner.solver
     if name in ("auto", "reach"):
-        sol = reach.solve(grid, effort, params, *args, **kwargs)
+        sol = reach.solve(request)
         if sol.status != reach.UNSUPPORTED:
             return dataclasses.replace(sol, backend="reach")
         if name == "reach":
-            why = reach.why_unsupported(grid, effort, params, *args, **kwargs)
+            why = reach.why_unsupported(request)
             raise InputError(f"planner.solver = reach solves the time-optimal paper model "
                              f"only: {why}; use auto or clarabel")
     chosen = AUTO if name == "auto" else name
-    sol = backend(chosen)(grid, effort, params, *args, **kwargs)
+    sol = backend(chosen)(request)
     return dataclasses.replace(sol, backend=chosen)

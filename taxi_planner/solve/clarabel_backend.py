@@ -1,7 +1,7 @@
 """Eq. (33) solved by Clarabel directly on the scipy.sparse conic data of conic.build.
 
-The same problem, arguments and Solution as cvxpy_backend.solve, without cvxpy's
-canonicalisation: the build takes milliseconds and the problem has no equality rows (conic.py).
+The same problem as the readable reference model, without cvxpy's canonicalisation: the
+build takes milliseconds and the problem has no equality rows (conic.py).
 Clarabel's statuses are reported by the names cvxpy gives them.
 """
 
@@ -15,11 +15,9 @@ import clarabel
 import numpy as np
 import scipy.sparse as sp
 
-from ..model.vehicle import EffortMap
-from ..params import Params, Solver
-from ..route.geometry import Grid
+from ..params import Solver
 from .conic import ConicProblem, solve_with
-from .problem import BETA_TRUST, LimitRows, Solution
+from .problem import Request, Solution
 
 # Clarabel's statuses by the names cvxpy gives them (cvxpy's CLARABEL.STATUS_MAP), except
 # its stops at a limit of params.Solver, which cvxpy calls user_limit alike
@@ -131,12 +129,8 @@ def solve_conic(problem: ConicProblem, solver: Solver | None = None,
             float(result.solve_time))
 
 
-def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
-          heat_limit: float | None, tangent_at: np.ndarray | None = None,
-          elastic: float | None = None, beta_hat: np.ndarray | None = None,
-          beta_trust: float = BETA_TRUST, limits: LimitRows | None = None) -> Solution:
-    """Eq. (33) as cvxpy_backend.solve (the same arguments, Solution and units), by Clarabel
-    on conic.build's data (conic.solve_with)."""
-    return solve_with(partial(solve_conic, solver=params.solver, owner=grid), grid, effort,
-                      params, epsilon, heat_limit, tangent_at, elastic, beta_hat, beta_trust,
-                      limits)
+def solve(request: Request) -> Solution:
+    """Eq. (33) of the request by Clarabel on conic.build's data (conic.solve_with), at the
+    request's solver settings, reusing the kept solver of its grid's last solve."""
+    return solve_with(partial(solve_conic, solver=request.params.solver, owner=request.grid),
+                      request)

@@ -23,8 +23,6 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..model.vehicle import EffortMap
-from ..params import Params
-from ..route.geometry import Grid
 from ..route.operators import (
     interval_derivative_matrix,
     interval_second_derivative_matrix,
@@ -33,14 +31,15 @@ from ..route.operators import (
 from .affine import Affine
 from .problem import (
     BETA_MAX,
-    BETA_TRUST,
     DEADLINE_WEIGHT,
     LIMIT_WEIGHT,
     REVERSAL_ROW_SHARE,
     SMOOTHING,
     LimitRows,
+    Request,
     Solution,
     deadline_rows,
+    failed,
     idle_time_to_slot,
     power_caps,
 )
@@ -97,13 +96,6 @@ class Readout:
             slack=np.maximum(get("sigma"), 0.0) if self.elastic else None,
             beta=get("beta") if self.free else None,
             limit_slack={k: np.maximum(families[f"slack_{k}"], 0.0) for k in self.limit_names})
-
-
-def failed(status: str, n: int, solve_time: float, setup_time: float) -> Solution:
-    """A Solution without values, as cvxpy_backend returns one."""
-    nan = np.full(n, np.nan)
-    return Solution(status, np.nan, nan, nan, nan, nan, nan, np.nan, np.nan, (np.nan, np.nan),
-                    solve_time, setup_time)
 
 
 def valid_effort_map(effort: EffortMap) -> bool:
@@ -193,12 +185,12 @@ def _abs_le_where(cones: _Builder, x: Affine, bound, rows: np.ndarray) -> None:
         cones.abs_le(x[at], bound if np.isscalar(bound) else bound[at])
 
 
-def build(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
-          heat_limit: float | None, tangent_at: np.ndarray | None = None,
-          elastic: float | None = None, beta_hat: np.ndarray | None = None,
-          beta_trust: float = BETA_TRUST, limits: LimitRows | None = None
-          ) -> tuple[ConicProblem, Readout]:
-    """Eq. (33) on the grid as conic data; the arguments as cvxpy_backend.solve's."""
+def build(request: Request) -> tuple[ConicProblem, Readout]:
+    """Eq. (33) of the request as conic data, and how to read its Solution."""
+    grid, effort, params = request.grid, request.effort, request.params
+    epsilon, heat_limit, tangent_at = request.epsilon, request.heat_limit, request.tangent_at
+    elastic, beta_hat, beta_trust = request.elastic, request.beta_hat, request.beta_trust
+    limits = request.limits
     ac, mo, apu, pl = params.aircraft, params.motor, params.apu, params.planner
     n, ds = grid.n_points, grid.ds
     v_ref = float(np.max(grid.speed_limit))
@@ -319,7 +311,7 @@ def build(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
         # eq. (13) per interval, theta in units of (theta_max - theta_amb) above ambient:
         # theta_k+1 >= decay theta_k + k_h gain heat_k. Exact where it is tight, and theta is
         # only bounded from above, so any feasible theta bounds the true temperature.
-        decay, gain = limits.thermal
+        decay, gain = limits.thermal.decay, limits.thermal.gain
         span = mo.temperature_max - mo.ambient_temperature
         rise = slack("temperature", n)
         for side, g in zip("lr", heats):
@@ -402,19 +394,17 @@ def build(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
 ConicSolver = Callable[[ConicProblem], tuple[str, np.ndarray, float]]
 
 
-def solve_with(conic_solver: ConicSolver, grid: Grid, effort: EffortMap, params: Params,
-               epsilon: float, heat_limit: float | None, tangent_at: np.ndarray | None = None,
-               elastic: float | None = None, beta_hat: np.ndarray | None = None,
-               beta_trust: float = BETA_TRUST, limits: LimitRows | None = None) -> Solution:
-    """Eq. (33) as cvxpy_backend.solve (the same arguments, Solution and units), by a conic
-    solver on build's data. setup_time is the build, solve_time the solver's own."""
+def solve_with(conic_solver: ConicSolver, request: Request) -> Solution:
+    """Eq. (33) of the request by a conic solver on build's data (SI units). setup_time is
+    the build, solve_time the solver's own."""
     t0 = time.perf_counter()
-    if not valid_effort_map(effort):
-        return failed("invalid_data", grid.n_points, 0.0, time.perf_counter() - t0)
-    problem, readout = build(grid, effort, params, epsilon, heat_limit, tangent_at, elastic,
-                             beta_hat, beta_trust, limits)
+    n = request.grid.n_points
+    if not valid_effort_map(request.effort):
+        return failed(status="invalid_data", n=n, solve_time=0.0,
+                      setup_time=time.perf_counter() - t0)
+    problem, readout = build(request)
     setup = time.perf_counter() - t0
     status, x, solve_time = conic_solver(problem)
     if status not in ("optimal", "optimal_inaccurate"):
-        return failed(status, grid.n_points, solve_time, setup)
+        return failed(status=status, n=n, solve_time=solve_time, setup_time=setup)
     return readout.solution(problem, x, status, solve_time, setup)

@@ -20,9 +20,6 @@ import warnings
 import cvxpy as cp
 import numpy as np
 
-from ..model.vehicle import EffortMap
-from ..params import Params
-from ..route.geometry import Grid
 from ..route.operators import (
     interval_derivative_matrix,
     interval_second_derivative_matrix,
@@ -32,14 +29,15 @@ from ..route.schedule import rest_nodes
 from .clarabel_backend import options
 from .problem import (
     BETA_MAX,
-    BETA_TRUST,
     DEADLINE_WEIGHT,
     LIMIT_WEIGHT,
     REVERSAL_ROW_SHARE,
     SMOOTHING,
     LimitRows,
+    Request,
     Solution,
     deadline_rows,
+    failed,
     idle_time_to_slot,
     power_caps,
 )
@@ -50,34 +48,24 @@ def _rotated_soc(x: cp.Expression, y: cp.Expression, *z: cp.Expression) -> cp.Co
     return cp.SOC(x + y, cp.vstack([2 * zk for zk in z] + [x - y]), axis=0)
 
 
-def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
-          heat_limit: float | None, tangent_at: np.ndarray | None = None,
-          elastic: float | None = None, beta_hat: np.ndarray | None = None,
-          beta_trust: float = BETA_TRUST, limits: LimitRows | None = None) -> Solution:
-    """Solve eq. (33) on the grid with objective eps*C_T + (1-eps)*C_F.
+def solve(request: Request) -> Solution:
+    """Solve eq. (33) of the request (problem.Request: its fields and units) on its grid
+    with objective eps*C_T + (1-eps)*C_F.
 
-    effort: the effort map at the interval midpoints (model.effort_map of the interval
-    curvature), one row per interval.
-
-    tangent_at: None applies the paper's power line (28); an array of b (m^2/s^2) per node
-    applies the tangent of the exact power limit (12) there instead, for each wheel.
-    elastic: if given, every effort bound may be exceeded by a slack sigma >= 0 per interval
-    (in units of T_max and F_yf,max) at a cost of `elastic` per unit in the scaled objective
-    (an exact L1 penalty: zero slack whenever the hard problem is feasible and the weight is
-    large enough). The solution's `slack` reports it.
-    beta_hat: with an effort map that has a free sideslip, the sideslip it was linearised at;
-    beta is then a variable within beta_trust of it (and |beta| <= BETA_MAX), with
-    beta' = interval_derivative_matrix(s) beta on the intervals.
+    beta' = interval_derivative_matrix(s) beta on the intervals with a free sideslip.
     limits: the temperature (13), steering (4) and jerk limits, see LimitRows.
     """
+    grid, effort, params = request.grid, request.effort, request.params
+    epsilon, heat_limit, tangent_at = request.epsilon, request.heat_limit, request.tangent_at
+    elastic, beta_hat, beta_trust = request.elastic, request.beta_hat, request.beta_trust
+    limits = request.limits
     t0 = time.perf_counter()
     ac, mo, apu, pl = params.aircraft, params.motor, params.apu, params.planner
     n, ds = grid.n_points, grid.ds
     coefficients = [effort.A, effort.B, effort.C, effort.D_beta, effort.D_dbeta, effort.D_ddbeta]
     if not all(np.all(np.isfinite(c)) for c in coefficients if c is not None):
-        nan = np.full(n, np.nan)
-        return Solution("invalid_data", np.nan, nan, nan, nan, nan, nan, np.nan, np.nan,
-                        (np.nan, np.nan), 0.0, time.perf_counter() - t0)
+        return failed(status="invalid_data", n=n, solve_time=0.0,
+                      setup_time=time.perf_counter() - t0)
     v_ref = float(np.max(grid.speed_limit))
     b_ref, t_ref, f_ref = v_ref**2, mo.torque_max, ac.nose_force_max
     m = n - 1  # intervals: the efforts are held over each
@@ -178,7 +166,7 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
         # eq. (13) per interval, theta in units of (theta_max - theta_amb) above ambient:
         # theta_k+1 >= decay theta_k + k_h gain heat_k. Exact where it is tight, and theta is
         # only bounded from above, so any feasible theta bounds the true temperature.
-        decay, gain = limits.thermal
+        decay, gain = limits.thermal.decay, limits.thermal.gain
         span = mo.temperature_max - mo.ambient_temperature
         rise = slack("temperature", n)
         for g in heat:
@@ -252,16 +240,14 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
             warnings.simplefilter("ignore", UserWarning)
             problem.solve(solver=cp.CLARABEL, verbose=False, **options(params.solver))
     except cp.error.SolverError:
-        nan = np.full(n, np.nan)
-        return Solution("solver_error", np.nan, nan, nan, nan, nan, nan, np.nan, np.nan,
-                        (np.nan, np.nan), 0.0, time.perf_counter() - t0)
+        return failed(status="solver_error", n=n, solve_time=0.0,
+                      setup_time=time.perf_counter() - t0)
     stats = problem.solver_stats
     setup = time.perf_counter() - t0 - float(stats.solve_time or 0.0)
     status = problem.status
     if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
-        nan = np.full(n, np.nan)
-        return Solution(status, np.nan, nan, nan, nan, nan, nan, np.nan, np.nan, (np.nan, np.nan),
-                        float(stats.solve_time or 0.0), setup)
+        return failed(status=status, n=n, solve_time=float(stats.solve_time or 0.0),
+                      setup_time=setup)
     heat = (tuple(float(h.value) for h in heat_vars) if heat_vars else (np.nan, np.nan))
     return Solution(
         status=status, objective=float(objective.value), b=b.value, a=a.value,

@@ -25,7 +25,7 @@ from ..model.vehicle import (
 from ..params import Params
 from ..route.geometry import Grid
 from .backends import solve
-from .problem import BETA_MAX
+from .problem import BETA_MAX, Request
 
 N_SPEEDS = 200
 NO_SLACK = 1e-6  # elastic slack (units of the bounds) that counts as none
@@ -127,9 +127,11 @@ def _relaxed_solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float
     """One solve at the given weight and heat budget; a free-sideslip map elastic and with
     beta only within |beta| <= BETA_MAX (a relaxation of the sequential solve)."""
     if effort.D_beta is None:
-        return solve(grid, effort, params, epsilon, heat_limit)
-    return solve(grid, effort, params, epsilon, heat_limit, elastic=1.0,
-                 beta_hat=np.zeros(grid.n_points), beta_trust=BETA_MAX)
+        return solve(Request(grid=grid, effort=effort, params=params, epsilon=epsilon,
+                             heat_limit=heat_limit))
+    return solve(Request(grid=grid, effort=effort, params=params, epsilon=epsilon,
+                         heat_limit=heat_limit, elastic=1.0, beta_hat=np.zeros(grid.n_points),
+                         beta_trust=BETA_MAX))
 
 
 def _without_heat_limit(grid: Grid, effort: EffortMap, params: Params, sol=None):
@@ -144,8 +146,8 @@ def _without_heat_limit(grid: Grid, effort: EffortMap, params: Params, sol=None)
         free = _relaxed_solve(grid, effort, params, pl.epsilon, None)
         return free if free.status == "optimal" else None
     tangent = np.maximum(sol.b, 1e-6) if pl.power_model == "exact" else None
-    free = solve(grid, effort, params, pl.epsilon, None, tangent_at=tangent, elastic=1.0,
-                 beta_hat=sol.beta)
+    free = solve(Request(grid=grid, effort=effort, params=params, epsilon=pl.epsilon,
+                         heat_limit=None, tangent_at=tangent, elastic=1.0, beta_hat=sol.beta))
     return free if free.status == "optimal" and free.slack.max() <= NO_SLACK else None
 
 

@@ -1,6 +1,7 @@
-"""What every back end of eq. (33) shares: the weights of the scaled problem,
-the linearised flyability limits (LimitRows), the raw answer (Solution), and the rows each
-back end builds the same way (the power tangent, the deadlines, the APU's idle time).
+"""What every back end of eq. (33) shares: the weights of the scaled problem, the call
+(Request) with its linearised flyability limits (LimitRows), the raw answer (Solution, or
+failed's), and the rows each back end builds the same way (the power tangent, the deadlines,
+the APU's idle time).
 
 The discretisation and scaling are described in cvxpy_backend, the readable reference
 model; this module has no solver in it, so the default back end never imports cvxpy.
@@ -14,7 +15,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..model.flyability import REVERSAL_SHARE
-from ..model.vehicle import wheel_speed_factors
+from ..model.vehicle import EffortMap, wheel_speed_factors
 from ..params import Params
 from ..route.geometry import Grid
 from ..route.schedule import rest_nodes
@@ -56,11 +57,20 @@ class SteeringRows:
 
 
 @dataclass(frozen=True)
+class CoolingRows:
+    """Eq. (13) per interval at the previous interval times (model.cooling_factors): the
+    temperature rise over ambient decays by `decay` (1) over the interval and gains
+    k_h `gain` (1) per unit of its heat dt T^2 (N^2 m^2 s)."""
+
+    decay: np.ndarray
+    gain: np.ndarray
+
+
+@dataclass(frozen=True)
 class LimitRows:
     """The flyability limits, linearised at the previous iterate (plan.sequential).
 
-    thermal: (decay, gain) per interval of eq. (13) at the previous interval times
-      (model.cooling_factors), or None for no temperature limit.
+    thermal: eq. (13)'s cooling factors (CoolingRows), or None for no temperature limit.
     dt_tangent: the tangent of the interval times (TimeTangent); needed by the rate limits.
     steering: eq. (4) linearised (SteeringRows), or None without steering limits.
     reversal: ((steps, directions) of F_yf, (steps, directions) of T_r - T_l), the rows
@@ -72,14 +82,48 @@ class LimitRows:
     plan is accepted only with zero slack; the slack says where a limit cannot be met.
     """
 
-    thermal: tuple | None = None
+    thermal: CoolingRows | None = None
     dt_tangent: TimeTangent | None = None
     steering: SteeringRows | None = None
     reversal: tuple | None = None
     start_acceleration: float | None = None
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Request:
+    """One convex solve of eq. (33) on the grid, as every back end takes it.
+
+    effort: the effort map at the interval midpoints (model.effort_map of the interval
+      curvature), one row per interval: eqs. (23)-(25) as efforts (N m, N m, N) affine in
+      a (m/s^2), b (m^2/s^2) and, with a free sideslip, beta (rad), beta' (rad/m), beta''.
+    params: the parameters (the objective's, the bounds', the solver section's settings).
+    epsilon: the objective weight of eq. (33), eps C_T + (1 - eps) C_F (1: time only).
+    heat_limit: the heat budget E_h,max per motor of eq. (29) (N^2 m^2 s), or None.
+    tangent_at: None applies the paper's power line (28); b (m^2/s^2) per node applies the
+      tangents of the exact power limit (12) there instead, for each wheel (power_tangent).
+    elastic: if given, every effort bound may be exceeded by a slack sigma >= 0 per interval
+      (in units of T_max and F_yf,max) at a cost of `elastic` per unit in the scaled
+      objective (an exact L1 penalty: zero slack whenever the hard problem is feasible and
+      the weight is large enough). The solution's `slack` reports it.
+    beta_hat: with an effort map that has a free sideslip, the sideslip (rad per node) it
+      was linearised at; beta is then a variable within beta_trust (rad) of it (and
+      |beta| <= BETA_MAX).
+    limits: the temperature (13), steering (4), jerk and reversal rows (LimitRows), or None.
+    """
+
+    grid: Grid
+    effort: EffortMap
+    params: Params
+    epsilon: float
+    heat_limit: float | None
+    tangent_at: np.ndarray | None = None
+    elastic: float | None = None
+    beta_hat: np.ndarray | None = None
+    beta_trust: float = BETA_TRUST
+    limits: LimitRows | None = None
+
+
+@dataclass(frozen=True, kw_only=True)
 class Solution:
     """Raw optimiser output in SI units: b and beta per grid node, a and the efforts per
     interval (held from node i to node i+1), the slacks per interval or node as their rows."""
@@ -100,6 +144,15 @@ class Solution:
     beta: np.ndarray | None = None  # rad, the free sideslip where the effort map has one
     limit_slack: dict | None = None  # name -> slack per point / interval of LimitRows' limits
     backend: str = ""  # the back end that solved it (solve.backends.solve names it)
+
+
+def failed(*, status: str, n: int, solve_time: float, setup_time: float) -> Solution:
+    """A Solution without values (NaN, for n grid nodes) for a solve that ended with
+    `status`, after solve_time and setup_time (s)."""
+    nan = np.full(n, np.nan)
+    return Solution(status=status, objective=np.nan, b=nan, a=nan, torque_l=nan, torque_r=nan,
+                    nose_force=nan, travel_time=np.nan, drive_fuel=np.nan,
+                    heat=(np.nan, np.nan), solve_time=solve_time, setup_time=setup_time)
 
 
 def power_tangent(b_hat: np.ndarray, wheel_factor: np.ndarray, params: Params,

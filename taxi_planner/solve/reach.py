@@ -37,32 +37,30 @@ from ..model.vehicle import EffortMap, interval_times
 from ..params import Params
 from ..route.geometry import Grid
 from ..route.operators import midpoints
-from .conic import failed
-from .problem import BETA_TRUST, LimitRows, Solution, power_caps
+from .problem import LimitRows, Request, Solution, failed, power_caps
 
 TOL = 1e-9  # feasibility tolerance of the scaled rows (order 1: bounds and b / v_ref^2)
 ZERO = 1e-12  # a scaled coefficient below this is 0: its term is below the tolerance
 UNSUPPORTED = "unsupported"  # the status of a call this back end does not solve
 
 
-def _static_reason(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
-                   heat_limit: float | None, elastic: float | None,
-                   limits: LimitRows | None) -> str | None:
+def _static_reason(request: Request) -> str | None:
     """Why the call is not the time-optimal problem solved here (one phrase), or None: the
     rows conic.build would add beyond eqs. (11), (12) or (28), (34) and the time (30)."""
-    limits = limits or LimitRows()
-    ac, pl = params.aircraft, params.planner
+    limits = request.limits or LimitRows()
+    ac, pl = request.params.aircraft, request.params.planner
+    epsilon = request.epsilon
     rate_rows = limits.dt_tangent is not None and (pl.jerk_max is not None
                                                    or ac.steering_rate_max is not None)
     steering = limits.steering is not None and ac.steering_angle_max is not None
     reversal = limits.reversal is not None and any(s.size for s, _ in limits.reversal)
     checks = ((epsilon != 1.0, f"planner.epsilon = {epsilon:g} (needs 1: time only)"),
-              (heat_limit is not None, "a heat budget (planner.heat_limit)"),
-              (effort.D_beta is not None, "a free sideslip (cornering_model sideslip)"),
-              (elastic is not None, "elastic bounds"),
+              (request.heat_limit is not None, "a heat budget (planner.heat_limit)"),
+              (request.effort.D_beta is not None, "a free sideslip (cornering_model sideslip)"),
+              (request.elastic is not None, "elastic bounds"),
               (limits.thermal is not None or rate_rows or steering or reversal,
                "flyability limit rows"),
-              (grid.deadline is not None, "required arrival times"))
+              (request.grid.deadline is not None, "required arrival times"))
     return next((why for bad, why in checks if bad), None)
 
 
@@ -108,17 +106,14 @@ def _not_lattice(grid: Grid, cy: np.ndarray, cx: np.ndarray) -> str | None:
             f"({bad.size} of {cy.shape[0]} intervals)")
 
 
-def why_unsupported(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
-                    heat_limit: float | None, tangent_at: np.ndarray | None = None,
-                    elastic: float | None = None, beta_hat: np.ndarray | None = None,
-                    beta_trust: float = BETA_TRUST, limits: LimitRows | None = None
-                    ) -> str | None:
-    """Why solve answers this call (cvxpy_backend.solve's arguments) "unsupported", or None."""
-    static = _static_reason(grid, effort, params, epsilon, heat_limit, elastic, limits)
+def why_unsupported(request: Request) -> str | None:
+    """Why solve answers this request "unsupported", or None."""
+    static = _static_reason(request)
     if static is not None:
         return static
+    grid = request.grid
     b_ref = float(np.max(grid.speed_limit)) ** 2
-    cy, cx, _ = rows(grid, effort, params, tangent_at, b_ref)
+    cy, cx, _ = rows(grid, request.effort, request.params, request.tangent_at, b_ref)
     return _not_lattice(grid, cy, cx)
 
 
@@ -167,22 +162,20 @@ def _passes(cy, cx, g, lo, hi, tol):
     return x, -1
 
 
-def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
-          heat_limit: float | None, tangent_at: np.ndarray | None = None,
-          elastic: float | None = None, beta_hat: np.ndarray | None = None,
-          beta_trust: float = BETA_TRUST, limits: LimitRows | None = None) -> Solution:
-    """Eq. (33) as cvxpy_backend.solve (the same arguments, Solution and units) for the
-    time-optimal case of the module docstring; status "unsupported" for any other call
-    (why_unsupported says why).
+def solve(request: Request) -> Solution:
+    """Eq. (33) of the request (SI units) for the time-optimal case of the module
+    docstring; status "unsupported" for any other request (why_unsupported says why).
     setup_time is building the rows, solve_time the two passes."""
     t0 = time.perf_counter()
+    grid, effort, params = request.grid, request.effort, request.params
     n, pl = grid.n_points, params.planner
-    if _static_reason(grid, effort, params, epsilon, heat_limit, elastic, limits) is not None:
-        return failed(UNSUPPORTED, n, 0.0, 0.0)
+    if _static_reason(request) is not None:
+        return failed(status=UNSUPPORTED, n=n, solve_time=0.0, setup_time=0.0)
     b_ref = float(np.max(grid.speed_limit)) ** 2
-    cy, cx, g = rows(grid, effort, params, tangent_at, b_ref)
+    cy, cx, g = rows(grid, effort, params, request.tangent_at, b_ref)
     if _not_lattice(grid, cy, cx) is not None:
-        return failed(UNSUPPORTED, n, 0.0, time.perf_counter() - t0)
+        return failed(status=UNSUPPORTED, n=n, solve_time=0.0,
+                      setup_time=time.perf_counter() - t0)
     lo, hi = np.zeros(n), grid.speed_limit**2 / b_ref  # eq. (34)
     for end, speed in ((0, pl.start_speed), (-1, pl.end_speed)):  # fixed, within (34)
         lo[end], hi[end] = speed**2 / b_ref, min(hi[end], speed**2 / b_ref)
@@ -191,12 +184,12 @@ def solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
     x, empty = _passes(cy, cx, g, lo, hi, TOL)
     t2 = time.perf_counter()
     if empty >= 0:
-        return failed("infeasible", n, t2 - t1, t1 - t0)
+        return failed(status="infeasible", n=n, solve_time=t2 - t1, setup_time=t1 - t0)
     b = b_ref * np.maximum(x, 0.0)
     b[grid.stops] = 0.0
     root = np.sqrt(b)
     if np.any(root[:-1] + root[1:] <= 0.0):  # an interval at rest: no finite time, eq. (30)
-        return failed("infeasible", n, t2 - t1, t1 - t0)
+        return failed(status="infeasible", n=n, solve_time=t2 - t1, setup_time=t1 - t0)
     a = np.diff(b) / (2 * grid.ds)  # eq. (18)
     e = effort.efforts(a, midpoints(b))
     time_s = float(np.sum(interval_times(grid.s, root)))  # eq. (30)
