@@ -1,7 +1,8 @@
 """Solver back ends side by side: end to end, and per convex solve (build and solver time).
 
 Setups: the paper's model with the power line, fuel-optimal (Table II setup (i), C), and
-the default model, on the reference route. For each back end (planner.solver) the median
+the default model, on the reference route. For auto and each conic back end (planner.solver;
+reach solves neither setup: it takes the time-optimal paper model only) the median
 of REPEATS plans, and over the convex solves of the last plan the median build time and
 solver time. Run: `.venv/bin/python benchmarks/bench_backends.py [REPEATS]`.
 """
@@ -50,12 +51,12 @@ def run(route, params: Params, repeats: int) -> tuple[float, dict, list]:
 
 def main() -> None:
     repeats = int(sys.argv[1]) if len(sys.argv) > 1 else 3
-    print(f"machine: {describe('cvxpy', 'clarabel')}; medians of {repeats}")
+    print(f"machine: {describe('clarabel')}; medians of {repeats}")
     print(f"{'setup':>8} {'solver':>9} {'end to end s':>12} {'solves':>6} {'build ms':>9} "
           f"{'solve ms':>9} {'time s':>11} {'fuel kg':>10}")
     route = load_route("reference")
     for setup, params in (("C (i)", table2_params()), ("default", Params())):
-        for name in BACKENDS:
+        for name in ("auto", *(name for name in BACKENDS if name != "reach")):
             wall, summary, solves = run(route, params.replace("planner", solver=name), repeats)
             build = statistics.median(s.setup_time for s in solves) * 1e3
             solve = statistics.median(s.solve_time for s in solves) * 1e3

@@ -49,7 +49,7 @@ taxi_planner:
       max_deviation: 5.0               # m, largest distance from the route polyline
       cornering_model: sideslip        # sideslip (free beta, SCP) or paper (beta = 0)
       power_model: exact               # exact eq. (12) by sequential tangents, or line (eq. 28)
-      solver: auto                     # auto (reach where it applies, else clarabel), clarabel, cvxpy or reach
+      solver: auto                     # auto (reach where it applies, else clarabel), clarabel or reach
     solver:                            # Clarabel's stopping rules per convex solve (scaled problem)
       gap_tolerance_abs: 1.0e-06       # -, absolute duality gap of an optimal solve (tol_gap_abs)
       gap_tolerance_rel: 1.0e-06       # -, relative duality gap of an optimal solve (tol_gap_rel)

@@ -23,7 +23,7 @@ POWER_MODELS = ("exact", "line")
 SMOOTHING = ("auto", "fillet", "spline")
 THERMAL_LIMITS = ("temperature", "none")
 # solve.backends.BACKENDS; auto: reach where it applies, else solve.backends.AUTO (Clarabel)
-SOLVERS = ("auto", "clarabel", "cvxpy", "reach")
+SOLVERS = ("auto", "clarabel", "reach")
 
 
 def _p(default, unit, lo, hi, doc, source, *, lo_open=False, nullable=False, choices=None,
@@ -178,9 +178,9 @@ class Planner:
                           "sequential tangents, or the paper's line eq. (28)", "model notes 7",
                           choices=POWER_MODELS)
     solver: str = _p("auto", "", None, None, "convex solver back end: clarabel (direct "
-                     "scipy.sparse build, Clarabel), cvxpy (the readable reference model), reach "
-                     "(the time-optimal paper model only, by reachability), or auto (reach "
-                     "where it applies, else clarabel)", "issue 9",
+                     "scipy.sparse build, Clarabel), reach (the time-optimal paper model "
+                     "only, by reachability), or auto (reach where it applies, else "
+                     "clarabel)", "issue 9",
                      choices=SOLVERS)
 
 

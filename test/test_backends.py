@@ -1,4 +1,5 @@
-"""Every solver back end gives the plans of the cvxpy reference model (issue 9).
+"""Every solver back end gives the plans of the cvxpy reference model (issue 9;
+test/cvxpy_reference.py, an oracle written in cvxpy from the paper).
 
 The test problems are the planner's own: the solves that plan_route poses (recorded), on the
 reference route with the paper's model (Table II: power line (28), eps 0 and 1, the heat
@@ -12,24 +13,25 @@ from __future__ import annotations
 
 import dataclasses
 
+import cvxpy_reference
 import numpy as np
 import pytest
 from conftest import PAPER
 
 from taxi_planner.apps.table2 import HEAT_LIMIT_HT, table2_params
-from taxi_planner.errors import InfeasibleError
-from taxi_planner.params import SOLVERS, Params
+from taxi_planner.errors import InfeasibleError, InputError
+from taxi_planner.params import SOLVERS, Params, params_from_dict
 from taxi_planner.plan import plan_route
 from taxi_planner.plan import sequential as plan_sequential
 from taxi_planner.route.load import RouteInput
 from taxi_planner.route.reference import ReferenceRoute
 from taxi_planner.solve import conic, problem
 from taxi_planner.solve.backends import AUTO, BACKENDS, backend
+from taxi_planner.solve.cones import ConeBuilder
 from taxi_planner.solve.problem import LIMIT_WEIGHT, SMOOTHING, Request
 
-REFERENCE = "cvxpy"
 # reach solves the time-optimal case only, and test_reach holds it to the reference there.
-OTHERS = [name for name in BACKENDS if name not in (REFERENCE, "reach")]
+OTHERS = [name for name in BACKENDS if name != "reach"]
 OBJECTIVE_TOL = 1e-6  # relative, the issue's
 # The comparisons solve to a 1e-7 gap: at the planner's own 1e-6 (params.Solver) each answer
 # lies within 1e-6 of the optimum, so two of them differ by up to a few 1e-6 (observed
@@ -58,26 +60,25 @@ def recorded_solves(route: RouteInput, params: Params, monkeypatch,
     loop's and the diagnosis's), or of the first `count`, solved along the way by the
     reference (so that the problems do not depend on the back ends under test)."""
     calls = []
-    real = plan_sequential.solve
 
     def recording(request):
         if len(calls) == count:
             raise _Enough
         calls.append(request)
-        return real(request)
+        return cvxpy_reference.solve(request)
 
     with monkeypatch.context() as patch:
         patch.setattr(plan_sequential, "solve", recording)
         patch.setattr("taxi_planner.solve.diagnose.solve", recording)
         try:
-            plan_route(route, params.replace("planner", solver=REFERENCE))
+            plan_route(route, params)
         except (InfeasibleError, _Enough):
             pass
     return calls
 
 
 def solver_objective(call: Request, sol) -> float:
-    """The objective each back end minimises (cvxpy_backend.solve): eq. (33) over its scale,
+    """The objective each back end minimises (cvxpy_reference.solve): eq. (33) over its scale,
     plus the elastic and limit penalties and the smoothing term, at the solution."""
     grid, params, epsilon = call.grid, call.params, call.epsilon
     elastic = call.elastic or 0.0
@@ -99,7 +100,7 @@ def same_optimum(call, status: str = "optimal", others: list[str] = OTHERS):
     reference's status is `status`; each back end's status, its objective and its solver
     objective (with the penalties; 1e-6 relative) are the same."""
     request = tight(call)
-    ref = backend(REFERENCE)(request)
+    ref = cvxpy_reference.solve(request)
     sols = {name: backend(name)(request) for name in others}
     assert ref.status == status
     for name, sol in sols.items():
@@ -191,7 +192,10 @@ def test_whole_plans_agree(name):
     for route, params, tol in ((FIRST_TURN, PAPER, 1e-5),
                                (CORNERS, Params(), plan_sequential.SEQ_TOL),
                                (LINE, AT_REST, plan_sequential.SEQ_TOL)):
-        ref = plan_route(route, params.replace("planner", solver=REFERENCE)).summary
+        with pytest.MonkeyPatch.context() as patch:
+            cvxpy_reference.plan_with_reference(patch)
+            ref = plan_route(route, params).summary
+        assert ref["solver"] == "cvxpy"
         mine = plan_route(route, params.replace("planner", solver=name)).summary
         for key in ("travel_time_s", "fuel_kg"):
             assert mine[key] == pytest.approx(ref[key], rel=tol), (name, key)
@@ -216,6 +220,18 @@ def test_conic_problem_has_the_declared_form(reference_calls):
 
 def test_every_solver_name_has_a_back_end():
     assert set(SOLVERS) == {"auto", *BACKENDS} and AUTO in BACKENDS
+
+
+@pytest.mark.parametrize("name", ["cvxpy", "ipm"])
+def test_a_removed_back_end_is_an_input_error(name):
+    """The cvxpy reference model (a test oracle now) and the removed ipm are not back ends:
+    naming one is the one-line InputError that lists the choices."""
+    for refuse in (lambda: params_from_dict({"planner": {"solver": name}}),
+                   lambda: Params().replace("planner", solver=name)):
+        with pytest.raises(InputError) as err:
+            refuse()
+        assert str(err.value) == (f"planner.solver = {name!r} is not one of auto, clarabel, "
+                                  "reach")
 
 
 def test_auto_takes_clarabel_where_reach_does_not_apply():
@@ -262,8 +278,8 @@ def test_the_rows_left_out_hold_at_the_optimum(time_optimal_calls, monkeypatch, 
     grid, params = request.grid, request.params
     pruned, _ = conic.build(request)
     sol = clarabel_backend.solve(request)
-    every_row = conic._abs_le_where
-    monkeypatch.setattr(conic, "_abs_le_where", lambda cones, x, bound, rows: every_row(
+    every_row = ConeBuilder.abs_le_where
+    monkeypatch.setattr(ConeBuilder, "abs_le_where", lambda cones, x, bound, rows: every_row(
         cones, x, bound, np.ones_like(rows, dtype=bool)))
     full, _ = conic.build(request)
     ref = clarabel_backend.solve(request)

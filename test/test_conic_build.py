@@ -8,6 +8,7 @@ inactive (the speed limit, eq. 34) or a weight unused (a mixed epsilon). Fast en
 import dataclasses
 import time
 
+import cvxpy_reference
 import numpy as np
 import paper_model
 import pytest
@@ -220,7 +221,7 @@ def test_mixed_epsilon_matches_ipopt():
 
 def test_time_optimal_solve_has_no_fuel_terms(corner_solve):
     """epsilon 1: eq. (33) is the travel time alone, and the drive fuel is not modelled
-    (0, as cvxpy_backend reports it)."""
+    (0, as the cvxpy reference reports it)."""
     sol = clarabel_backend.solve(dataclasses.replace(corner_solve, epsilon=1.0,
                                                      heat_limit=None))
     assert sol.status == "optimal"
@@ -253,15 +254,14 @@ def test_start_state_matches_the_reference(monkeypatch):
     from test_backends import CORNERS, same_optimum
 
     calls = []
-    real = plan_sequential.solve
 
     def recording(request):
         calls.append(request)
-        return real(request)
+        return cvxpy_reference.solve(request)
 
+    monkeypatch.setattr("taxi_planner.solve.diagnose.solve", cvxpy_reference.solve)
     monkeypatch.setattr(plan_sequential, "solve", recording)
-    params = Params().replace("planner", solver="cvxpy")
-    plan_route(CORNERS, params, start=StartState(90.0, 5.0, -0.3))
+    plan_route(CORNERS, Params(), start=StartState(90.0, 5.0, -0.3))
     monkeypatch.undo()
     rows = [c for c in calls
             if c.limits is not None and c.limits.dt_tangent is not None]

@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import json
 
+import cvxpy_reference
 import numpy as np
 import pytest
 
@@ -318,14 +319,14 @@ def test_cli_start_state_and_deadline_in_the_plan_json(tmp_path, capsys, unconst
 def _recorded(route: RouteInput, params: Params, monkeypatch) -> list:
     """The request of every convex solve of planning the route (cvxpy reference)."""
     calls = []
-    real = plan_sequential.solve
 
     def recording(request):
         calls.append(request)
-        return real(request)
+        return cvxpy_reference.solve(request)
 
     monkeypatch.setattr(plan_sequential, "solve", recording)
-    plan_route(route, params.replace("planner", solver="cvxpy"))
+    monkeypatch.setattr("taxi_planner.solve.diagnose.solve", cvxpy_reference.solve)
+    plan_route(route, params)
     monkeypatch.undo()
     return calls
 
@@ -341,7 +342,7 @@ def test_back_ends_agree_on_deadline_and_stop_problems(monkeypatch, stop_plan):
     for call in (calls[0], calls[-1]):
         request = dataclasses.replace(call, params=call.params.replace("solver", **TIGHT))
         assert request.grid.stops.size == 2 and request.grid.deadline_nodes.size == 1
-        ref = backend("cvxpy")(request)
+        ref = cvxpy_reference.solve(request)
         mine = backend("clarabel")(request)
         assert ref.status == mine.status == "optimal"
         assert mine.objective == pytest.approx(ref.objective, rel=1e-6)

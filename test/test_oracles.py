@@ -15,6 +15,7 @@ import numpy as np
 import paper_model
 import pytest
 from conftest import PAPER
+from cvxpy_reference import plan_with_reference
 from ipopt_oracle import ipopt_plan
 from toppra_oracle import toppra_time
 
@@ -106,7 +107,8 @@ def test_fuel_and_heat_setups_match_ipopt(line_plans, name):
 
 
 def test_clarabel_duality_gap_certificate(reference_route, monkeypatch):
-    """The planner's convex problem for C, handed to Clarabel again through cvxpy's data:
+    """The planner's convex problem for C (in the cvxpy reference model, test/cvxpy_reference),
+    handed to Clarabel again through cvxpy's data:
     its dual objective bounds the optimum from below, and the planner's primal value is
     within the requested 1e-6 relative gap of it (observed 7.6e-7); residuals below 1e-7."""
     problems = []
@@ -117,7 +119,8 @@ def test_clarabel_duality_gap_certificate(reference_route, monkeypatch):
         return solve(self, *args, **kwargs)
 
     monkeypatch.setattr(cp.Problem, "solve", recording)
-    plan_route(reference_route, LINE.replace("planner", epsilon=0.0, solver="cvxpy"))
+    plan_with_reference(monkeypatch)
+    plan_route(reference_route, LINE.replace("planner", epsilon=0.0))
     assert len(problems) == 1  # the paper model with the line: one convex solve
     problem = problems[0]
     data, chain, _ = problem.get_problem_data(cp.CLARABEL)

@@ -12,6 +12,7 @@ import dataclasses
 import time
 from dataclasses import replace
 
+import cvxpy_reference
 import numpy as np
 import pytest
 from conftest import PAPER
@@ -41,7 +42,7 @@ STOP = RouteInput(np.linspace(0.0, 600.0, 7), np.zeros(7), "stop",
 def solve_all(call):
     """(reference, clarabel, reach) on one recorded solve, the conic ones at TIGHT tolerances."""
     request = tight(call)
-    ref = backend("cvxpy")(request)
+    ref = cvxpy_reference.solve(request)
     clar = backend("clarabel")(request)
     return ref, clar, reach.solve(request)
 

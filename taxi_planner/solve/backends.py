@@ -1,5 +1,8 @@
 """The solver back ends of eq. (33), by the name `planner.solver` gives (params.SOLVERS).
 
+The readable reference model in cvxpy is a test oracle (test/cvxpy_reference.py), not a
+back end.
+
 Each takes a problem.Request and returns its Solution. A new back end is one entry in
 BACKENDS (and its name in params.SOLVERS); one that solves conic.ConicProblem data is
 `"name": functools.partial(conic.solve_with, its_conic_solver)` (conic.ConicSolver).
@@ -14,18 +17,8 @@ from ..errors import InputError
 from . import clarabel_backend, reach
 from .problem import Request, Solution
 
-
-def _cvxpy(request: Request) -> Solution:
-    """cvxpy_backend.solve, imported on first use: cvxpy's import (0.6-0.7 s on a quiet
-    machine, scipy.stats with it) is then paid only by those who plan with the reference model."""
-    from . import cvxpy_backend
-
-    return cvxpy_backend.solve(request)
-
-
 BACKENDS: dict[str, Callable[[Request], Solution]] = {
     "clarabel": clarabel_backend.solve,  # direct scipy.sparse build, Clarabel
-    "cvxpy": _cvxpy,  # the readable reference model
     "reach": reach.solve,  # the time-optimal case only, exactly, in two passes (reach.py)
 }
 # auto's conic back end, for every solve reach does not apply to: Clarabel, whose kept solver

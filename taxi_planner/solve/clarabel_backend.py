@@ -1,7 +1,7 @@
 """Eq. (33) solved by Clarabel directly on the scipy.sparse conic data of conic.build.
 
-The same problem as the readable reference model, without cvxpy's canonicalisation: the
-build takes milliseconds and the problem has no equality rows (conic.py).
+The conic build takes milliseconds and the problem has no equality rows (conic.py); the
+readable reference model in cvxpy (test/cvxpy_reference.py) checks it in the tests.
 Clarabel's statuses are reported by the names cvxpy gives them.
 """
 

@@ -3,8 +3,8 @@
 failed's), and the rows each back end builds the same way (the power tangent, the deadlines,
 the APU's idle time).
 
-The discretisation and scaling are described in cvxpy_backend, the readable reference
-model; this module has no solver in it, so the default back end never imports cvxpy.
+The discretisation and scaling are described in solve.constraints.formulation; the readable
+reference model in cvxpy is a test oracle (test/cvxpy_reference.py).
 """
 
 from __future__ import annotations
@@ -210,7 +210,8 @@ def idle_time_to_slot(grid: Grid, travel_time, late_last):
     the end (a take-off slot) the APU runs until the slot whether the aircraft waits at the
     holding point or not: max(T, T_end), which is T_end (1 + late) at the optimum, late being
     the end row's deadline slack (minimised, and >= T / T_end - 1 by deadline_rows). Without
-    one, the travel time T. Either expression may be affine in cvxpy's or conic's terms."""
+    one, the travel time T. The travel time and the slack are Affine expressions
+    (solve.affine)."""
     if grid.deadline_nodes[-1] != grid.n_points - 1:
         return travel_time
     return (late_last + 1.0) * float(grid.deadline[-1])
