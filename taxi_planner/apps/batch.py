@@ -16,16 +16,20 @@ import os
 import socket
 import time
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import ModuleType
+from typing import TextIO, TypedDict
 
 from ..errors import InputError
 from ..params import Params, check_value, load_params
 from ..route.load import RouteInput
 from . import batch_figures, batch_results
+from .batch_results import SettingSummary
 from .batch_worker import PlannerWorker, failure
 from .engine_taxi import A320_ENGINE
-from .movements import Movement, file_digest, load_movements
+from .movements import FrontPoint, Movement, MovementRow, PlanResult, file_digest, load_movements
 from .progress import Progress
 
 EXTRA_MISSING = ("taxi-plan batch needs the batch extra (Ray and pyarrow), and {name} is not "
@@ -35,7 +39,7 @@ META, JOURNAL = "batch.json", "journal.jsonl"
 PROBE_TIMEOUT_S = 5.0
 
 
-def import_ray():
+def import_ray() -> ModuleType:
     """Ray, or an InputError naming the extra when it (or pyarrow) is not installed."""
     try:
         import pyarrow  # noqa: F401
@@ -68,6 +72,39 @@ class Task:
     work: float  # route length in m, the progress bar's measure of work
 
 
+class _Compute(TypedDict):
+    tasks: int  # routes and settings planned
+    rows_resumed: int
+    jobs: int  # workers
+    address: str  # the Ray cluster's, or local
+    plan_latency_sum_s: float
+    plan_cpu_sum_s: float
+
+
+class Compute(_Compute, total=False):
+    """What the batch computed, and on what (the summary's compute)."""
+
+    wall_time_s: float  # from the first plan to the last; set at the end
+
+
+class _BatchSummary(TypedDict):
+    movements_file: str
+    movements: int
+    distinct_routes: int
+    settings: list[float]  # the epsilons
+    primary_epsilon: float  # the one compared with engine taxi
+    per_setting: list[SettingSummary]
+    engine_taxi_assumptions: dict[str, str | float]
+    compute: Compute
+    files: list[str]  # written under --out
+
+
+class BatchSummary(_BatchSummary, total=False):
+    """OUT/summary.json; the day's front with --pareto."""
+
+    front: list[FrontPoint]
+
+
 def settings(opts: BatchOptions, params: Params) -> list[float]:
     """The epsilons to plan: as given (or the config's), plus 0 and 1 with --pareto."""
     eps = list(dict.fromkeys(opts.epsilons or [params.planner.epsilon]))
@@ -82,15 +119,17 @@ def build_tasks(movements: list[Movement], epsilons: list[float],
                 done: set[tuple[int, float]]) -> list[Task]:
     """Group the movements still to plan by (route, setting); longest routes first, so that
     the last tasks are short and the workers finish together."""
-    groups: dict[tuple[str, float], list[Movement]] = {}
+    # per (route key, setting): its first movement's route (named as that movement) and its
+    # movements
+    groups: dict[tuple[str, float], tuple[RouteInput, list[Movement]]] = {}
     for m in movements:
-        if m.route is None:
+        if m.route is None or m.key is None:  # unreadable (a movement has both or neither)
             continue
         for e in epsilons:
             if (m.index, e) not in done:
-                groups.setdefault((m.key, e), []).append(m)
-    tasks = [Task(key, e, ms[0].route, tuple(m.index for m in ms), ms[0].route_length_m)
-             for (key, e), ms in groups.items()]
+                groups.setdefault((m.key, e), (m.route, []))[1].append(m)
+    tasks = [Task(key, e, route, tuple(m.index for m in ms), ms[0].route_length_m)
+             for (key, e), (route, ms) in groups.items()]
     return sorted(tasks, key=lambda t: (-t.work, t.key, t.epsilon))
 
 
@@ -106,7 +145,7 @@ class Journal:
         if keep and self.fh.tell() and not path.read_bytes().endswith(b"\n"):
             self.fh.write("\n")  # end a line cut off by an interruption
 
-    def write(self, row: dict) -> None:
+    def write(self, row: MovementRow) -> None:
         self.fh.write(json.dumps(row) + "\n")
 
     def flush(self) -> None:
@@ -116,10 +155,11 @@ class Journal:
         self.fh.close()
 
     @staticmethod
-    def read(path: Path) -> list[dict]:
+    def read(path: Path) -> list[MovementRow]:
+        """The rows written so far (none without a journal)."""
         if not path.exists():
             return []
-        rows = []
+        rows: list[MovementRow] = []
         for line in path.read_text().splitlines():
             try:
                 rows.append(json.loads(line))
@@ -135,7 +175,7 @@ def _meta(opts: BatchOptions, params: Params) -> dict:
             "parameters_sha256": hashlib.sha256(text.encode()).hexdigest()}
 
 
-def _previous_rows(out: Path, meta: dict) -> list[dict]:
+def _previous_rows(out: Path, meta: dict) -> list[MovementRow]:
     try:
         old = json.loads((out / META).read_text())
     except (OSError, json.JSONDecodeError):
@@ -148,12 +188,14 @@ def _previous_rows(out: Path, meta: dict) -> list[dict]:
     return Journal.read(out / JOURNAL)
 
 
-def run_tasks(ray, tasks: list[Task], params: Params, jobs: int, on_result) -> None:
+def run_tasks(ray: ModuleType, tasks: list[Task], params: Params, jobs: int,
+              on_result: Callable[[Task, PlanResult], None]) -> None:
     """Run the tasks on `jobs` Ray actors, one task in flight per actor; on_result(task,
     result) is called in the driver as each finishes. A worker that dies fails its task and
     is replaced."""
     worker = ray.remote(num_cpus=1)(PlannerWorker)
-    queue, pending = deque(tasks), {}
+    queue = deque(tasks)
+    pending: dict = {}  # Ray's object ref of each task in flight: (its actor, the task)
 
     def submit(actor) -> None:
         if queue:
@@ -188,7 +230,7 @@ def _probe(address: str) -> None:
                          f"({exc.strerror or exc})") from None
 
 
-def _start_ray(ray, opts: BatchOptions) -> tuple[int, bool]:
+def _start_ray(ray: ModuleType, opts: BatchOptions) -> tuple[int, bool]:
     """Connect (or start a local Ray) and return (workers, whether this call started it)."""
     started = False
     if opts.address:
@@ -218,7 +260,7 @@ def _start_ray(ray, opts: BatchOptions) -> tuple[int, bool]:
     return jobs, started
 
 
-def run_batch(opts: BatchOptions, err) -> dict:
+def run_batch(opts: BatchOptions, err: TextIO) -> BatchSummary:
     """Plan every movement of opts.movements; write the results under opts.out and return
     the summary. Progress goes to the stream `err`."""
     ray = import_ray()
@@ -233,7 +275,7 @@ def run_batch(opts: BatchOptions, err) -> dict:
     except OSError as exc:
         raise InputError(f"{out}: cannot create the output folder ({exc.strerror})") from None
     meta = _meta(opts, params)
-    rows = {}
+    rows: dict[tuple[int, float], MovementRow] = {}  # per (movement, setting)
     if opts.resume:
         rows = {(r["index"], r["epsilon"]): r for r in _previous_rows(out, meta)
                 if r["epsilon"] in epsilons and r["index"] < len(movements)}
@@ -244,6 +286,7 @@ def run_batch(opts: BatchOptions, err) -> dict:
     for m in movements:
         for e in epsilons:
             if m.route is None and (m.index, e) not in rows:
+                assert m.error is not None  # a movement without its route has its error
                 rows[(m.index, e)] = batch_results.movement_row(
                     m, e, failure("input", m.error), engine)
                 journal.write(rows[(m.index, e)])
@@ -252,11 +295,11 @@ def run_batch(opts: BatchOptions, err) -> dict:
     progress = Progress(len(movements) * len(epsilons), sum(t.work for t in tasks), err,
                         skipped=len(rows),
                         failed=sum(r["status"] != "planned" for r in rows.values()))
-    compute = {"tasks": len(tasks), "rows_resumed": skipped, "jobs": 0,
-               "address": opts.address or "local", "plan_latency_sum_s": 0.0,
-               "plan_cpu_sum_s": 0.0}
+    compute: Compute = {"tasks": len(tasks), "rows_resumed": skipped, "jobs": 0,
+                        "address": opts.address or "local", "plan_latency_sum_s": 0.0,
+                        "plan_cpu_sum_s": 0.0}
 
-    def on_result(task: Task, result: dict) -> None:
+    def on_result(task: Task, result: PlanResult) -> None:
         for i in task.movements:
             row = batch_results.movement_row(movements[i], task.epsilon, result, engine)
             rows[(i, task.epsilon)] = row
@@ -289,11 +332,12 @@ def run_batch(opts: BatchOptions, err) -> dict:
 
 
 def _write_outputs(out: Path, opts: BatchOptions, movements: list[Movement],
-                   epsilons: list[float], rows: list[dict], compute: dict) -> dict:
+                   epsilons: list[float], rows: list[MovementRow],
+                   compute: Compute) -> BatchSummary:
     batch_results.write_parquet(rows, str(out / "movements.parquet"))
     batch_results.write_csv(rows, str(out / "movements.csv"))
     primary = epsilons[0]
-    summary = {
+    summary: BatchSummary = {
         "movements_file": str(opts.movements), "movements": len(movements),
         "distinct_routes": len({m.key for m in movements if m.key}),
         "settings": epsilons, "primary_epsilon": primary,
@@ -313,7 +357,7 @@ def _write_outputs(out: Path, opts: BatchOptions, movements: list[Movement],
     return summary
 
 
-def summary_lines(summary: dict) -> list[str]:
+def summary_lines(summary: BatchSummary) -> list[str]:
     """The day's totals and the saving against engine taxi, for the terminal."""
     c, eng = summary["compute"], summary["engine_taxi_assumptions"]
     lines = [f"{summary['movements_file']}: {summary['movements']} movements, "

@@ -3,17 +3,26 @@ cumulative fuel, and the time-fuel trade-off per movement and for the day."""
 
 from __future__ import annotations
 
+from types import ModuleType
+from typing import TYPE_CHECKING, Literal
+
 import numpy as np
 
 from ..errors import InputError
+from .movements import FrontPoint, MovementRow
+
+if TYPE_CHECKING:  # matplotlib is imported only when a figure is drawn
+    from matplotlib.figure import Figure
 
 COLOURS = {"e-taxi (APU)": "tab:green", "engine taxi, one engine": "tab:orange",
            "engine taxi, two engines": "tab:red"}
-KEYS = {"e-taxi (APU)": "fuel_kg", "engine taxi, one engine": "engine_taxi_one_kg",
-        "engine taxi, two engines": "engine_taxi_two_kg"}
+KEYS: dict[str, Literal["fuel_kg", "engine_taxi_one_kg", "engine_taxi_two_kg"]] = {
+    "e-taxi (APU)": "fuel_kg", "engine taxi, one engine": "engine_taxi_one_kg",
+    "engine taxi, two engines": "engine_taxi_two_kg"}
 
 
-def _figure(ncols: int = 1):
+def _figure(ncols: int = 1) -> tuple[ModuleType, Figure, np.ndarray]:
+    """pyplot, a figure and its row of ncols axes (Agg: no display needed)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -23,7 +32,7 @@ def _figure(ncols: int = 1):
     return plt, fig, axes[0]
 
 
-def _save(plt, fig, target: str, dpi: int) -> None:
+def _save(plt: ModuleType, fig: Figure, target: str, dpi: int) -> None:
     fig.tight_layout()
     try:
         fig.savefig(target, dpi=dpi)
@@ -33,7 +42,8 @@ def _save(plt, fig, target: str, dpi: int) -> None:
         plt.close(fig)
 
 
-def plot_fuel_vs_length(rows: list[dict], epsilon: float, target: str, dpi: int = 110) -> None:
+def plot_fuel_vs_length(rows: list[MovementRow], epsilon: float, target: str,
+                        dpi: int = 110) -> None:
     """Fuel per planned movement against its route length, e-taxi and engine taxi."""
     ok = [r for r in rows if r["epsilon"] == epsilon and r["status"] == "planned"]
     plt, fig, (ax,) = _figure()
@@ -48,7 +58,7 @@ def plot_fuel_vs_length(rows: list[dict], epsilon: float, target: str, dpi: int 
     _save(plt, fig, target, dpi)
 
 
-def plot_cumulative_fuel(rows: list[dict], epsilon: float, target: str,
+def plot_cumulative_fuel(rows: list[MovementRow], epsilon: float, target: str,
                          dpi: int = 110) -> None:
     """The day's cumulative fuel against the time of day (each movement counted when it
     ends), or against the movement's order where the movements carry no times."""
@@ -70,10 +80,11 @@ def plot_cumulative_fuel(rows: list[dict], epsilon: float, target: str,
     _save(plt, fig, target, dpi)
 
 
-def plot_pareto(rows: list[dict], front: list[dict], target: str, dpi: int = 110) -> None:
+def plot_pareto(rows: list[MovementRow], front: list[FrontPoint], target: str,
+                dpi: int = 110) -> None:
     """Left: each movement's time-optimal (T, epsilon 1) and fuel-optimal (C, epsilon 0)
     plans joined by a line. Right: the day's totals per setting."""
-    by_index: dict[int, dict[float, dict]] = {}
+    by_index: dict[int, dict[float, MovementRow]] = {}
     for r in rows:
         if r["status"] == "planned":
             by_index.setdefault(r["index"], {})[r["epsilon"]] = r

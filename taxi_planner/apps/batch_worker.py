@@ -15,11 +15,13 @@ from ..errors import USER_ERRORS
 from ..params import Params
 from ..plan import plan_route
 from ..route.load import RouteInput
+from .movements import PlanResult
 
 
 def failure(kind: str, message: str, latency: float = float("nan"),
-            cpu: float = float("nan")) -> dict:
-    """A failed result: kind is input, infeasible, verification or internal."""
+            cpu: float = float("nan")) -> PlanResult:
+    """A failed result: kind is input, infeasible, verification or internal; the latency
+    and CPU time in s."""
     return {"status": "failed", "error_kind": kind, "error": message, "plan_latency_s": latency,
             "plan_cpu_s": cpu}
 
@@ -35,7 +37,7 @@ class PlannerWorker:
         """A no-op round trip (for measuring the engine's overhead per call)."""
         return time.perf_counter()
 
-    def plan(self, route: RouteInput, epsilon: float) -> dict:
+    def plan(self, route: RouteInput, epsilon: float) -> PlanResult:
         """Plan `route` at objective weight `epsilon`; a summary dict, SI units."""
         started, cpu = time.perf_counter(), time.process_time()
         try:

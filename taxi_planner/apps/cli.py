@@ -78,7 +78,7 @@ def _write_csv(plan: Plan, target: str) -> None:
 def _summary_lines(plan: Plan) -> list[str]:
     s = plan.summary
     temp = s["max_motor_temperature_c"]
-    return [f"route: {plan.grid.s[-1]:,.0f} m, {s['n_points']} points, "
+    lines = [f"route: {plan.grid.s[-1]:,.0f} m, {s['n_points']} points, "
             f"{plan.cornering_model} model, epsilon {plan.epsilon:g}, heat limit "
             f"{plan.heat_limit if plan.heat_limit is not None else 'none'}",
             f"travel time {s['travel_time_s']:.1f} s, fuel {s['fuel_kg']:.3f} kg "
@@ -88,15 +88,19 @@ def _summary_lines(plan: Plan) -> list[str]:
             f"{s['heat_right']:.4g} N^2 m^2 s, max temperature L/R {temp['left']:.1f} / "
             f"{temp['right']:.1f} degC",
             f"solve {s['solve_time_s'] * 1e3:.0f} ms, route in to plan out "
-            f"{s['wall_time_s'] * 1e3:.0f} ms"] + [
-            f"deadline at s = {plan.grid.s[k]:,.0f} m: arrive by {plan.grid.deadline[k]:.1f} s, "
-            f"slack {slack:.1f} s" for k, slack in zip(plan.grid.deadline_nodes,
-                                                       s.get("deadline_slack_s", []))]
+            f"{s['wall_time_s'] * 1e3:.0f} ms"]
+    deadline = plan.grid.deadline  # None: no deadline nodes
+    if deadline is not None:
+        lines += [f"deadline at s = {plan.grid.s[k]:,.0f} m: arrive by {deadline[k]:.1f} s, "
+                  f"slack {slack:.1f} s" for k, slack in zip(plan.grid.deadline_nodes,
+                                                             s.get("deadline_slack_s", []))]
+    return lines
 
 
-def cmd_plan(args) -> int:
+def cmd_plan(args: argparse.Namespace) -> int:
+    """`taxi-plan plan`: plan one route, print its summary, write what was asked for."""
     params = load_params(args.config)
-    overrides = {}
+    overrides: dict[str, float | str] = {}
     if args.epsilon is not None:
         overrides["epsilon"] = args.epsilon
     if args.heat_limit is not None:
@@ -124,7 +128,8 @@ def cmd_plan(args) -> int:
     return 0
 
 
-def cmd_table2(args) -> int:
+def cmd_table2(args: argparse.Namespace) -> int:
+    """`taxi-plan table2`: the paper's Table II; exit code 3 unless every setup is optimal."""
     rows = table2()
     if args.json:
         write_json({"rows": rows}, args.json)
@@ -133,7 +138,8 @@ def cmd_table2(args) -> int:
     return 0 if all(r["status"] == "optimal" for r in rows) else 3
 
 
-def cmd_compare(args) -> int:
+def cmd_compare(args: argparse.Namespace) -> int:
+    """`taxi-plan compare-track`: a recorded track against time- and fuel-optimal plans."""
     params = load_params(args.config)
     if args.cornering_model is not None:
         params = params.replace("planner", cornering_model=args.cornering_model)
@@ -167,7 +173,8 @@ def cmd_compare(args) -> int:
     return 0
 
 
-def cmd_batch(args) -> int:
+def cmd_batch(args: argparse.Namespace) -> int:
+    """`taxi-plan batch`: plan a day of movements (130 where interrupted: --resume goes on)."""
     from .batch import BatchOptions, run_batch, summary_lines
 
     opts = BatchOptions(args.movements, args.out, args.epsilon or [], args.config, args.jobs,
@@ -184,6 +191,7 @@ def cmd_batch(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The command line; returns the exit code (the module docstring's)."""
     try:
         args = _parser().parse_args(argv)
         commands = {"plan": cmd_plan, "table2": cmd_table2, "compare-track": cmd_compare,

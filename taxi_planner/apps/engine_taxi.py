@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 
 @dataclass(frozen=True)
@@ -24,11 +25,11 @@ class EngineIdle:
                    "at the idle point (7 % F00); read from the databank's values as compiled "
                    "in the OpenAP engine table (engines.csv)")
 
-    def fuel(self, travel_time_s, engines: int) -> np.ndarray:
+    def fuel(self, travel_time_s: ArrayLike, engines: int) -> np.ndarray:
         """Fuel in kg of `engines` engines at idle for `travel_time_s` seconds."""
         return engines * self.idle_fuel_flow * np.asarray(travel_time_s, dtype=float)
 
-    def assumptions(self) -> dict:
+    def assumptions(self) -> dict[str, str | float]:
         """The engine-taxi assumptions as they go into the summary JSON."""
         return {**asdict(self), "idle_fuel_flow_unit": "kg/s per engine",
                 "taxi_time": "the planned e-taxi travel time of the same route and setting "

@@ -1,6 +1,10 @@
 """A day of movements: a GeoJSON FeatureCollection, one feature a movement (gate to runway or
 runway to gate). Movements that share a route (the same vertices and speed limits) share a key,
 so each distinct route is planned once.
+
+Here too, below the batch's parts that share them, the records it makes of the movements: a
+route's planning result (PlanResult, from batch_worker), a movement's table row (MovementRow,
+batch_results) and a point of the day's time-fuel front (FrontPoint).
 """
 
 from __future__ import annotations
@@ -9,6 +13,7 @@ import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TypedDict
 
 import numpy as np
 
@@ -16,6 +21,69 @@ from ..errors import InputError
 from ..route.load import RouteInput, route_from_geojson
 
 ROUTE_PROPERTIES = ("speed_limit", "speed_limits")  # the properties that change a plan
+
+
+class _PlanOutcome(TypedDict):
+    status: str  # planned or failed
+    error_kind: str  # "" where planned; else input, infeasible, verification or internal
+    error: str  # the one-line reason ("" where planned)
+    plan_latency_s: float  # wall time of the planning call (nan where not measured)
+    plan_cpu_s: float  # its CPU time (nan where not measured)
+
+
+class PlanResult(_PlanOutcome, total=False):
+    """One route's result at one setting (batch_worker); a failed one has the outcome only.
+    SI units, temperatures in degC."""
+
+    planned_length_m: float
+    travel_time_s: float
+    fuel_kg: float
+    fuel_idle_kg: float
+    fuel_drive_kg: float
+    max_motor_temperature_c: float
+    max_motor_power_w: float
+    n_points: int
+    iterations: int
+
+
+class MovementRow(TypedDict):
+    """A movement's row of the batch's table at one setting (batch_results.COLUMNS): its
+    route's result, None where the result has none (a failure), and the engine-taxi fuel and
+    the times of day (s after midnight) where known."""
+
+    index: int
+    id: str
+    type: str
+    epsilon: float
+    route_key: str | None
+    route_length_m: float | None
+    status: str
+    error_kind: str
+    error: str
+    travel_time_s: float | None
+    fuel_kg: float | None
+    fuel_idle_kg: float | None
+    fuel_drive_kg: float | None
+    max_motor_temperature_c: float | None
+    max_motor_power_w: float | None
+    plan_latency_s: float | None
+    plan_cpu_s: float | None
+    planned_length_m: float | None
+    n_points: int | None
+    iterations: int | None
+    engine_taxi_two_kg: float | None
+    engine_taxi_one_kg: float | None
+    start_s: float | None
+    end_s: float | None
+
+
+class FrontPoint(TypedDict):
+    """The day's totals at one setting, over the movements planned at every setting."""
+
+    epsilon: float
+    movements: int
+    travel_time_s: float
+    fuel_kg: float
 
 
 @dataclass(frozen=True)
@@ -54,6 +122,7 @@ def _route_key(feature: dict) -> str:
 
 
 def _seconds(value, where: str, key: str) -> float | None:
+    """A property's JSON value (null, a number or anything else) as seconds."""
     if value is None:
         return None
     try:
@@ -65,7 +134,7 @@ def _seconds(value, where: str, key: str) -> float | None:
     return out
 
 
-def _movement(index: int, feature, path: str) -> Movement:
+def _movement(index: int, feature: object, path: str) -> Movement:
     where = f"{path}: features[{index}]"
     if not isinstance(feature, dict):
         return Movement(index, f"#{index}", "unknown", None, None,

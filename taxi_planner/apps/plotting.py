@@ -9,6 +9,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..plan import Plan  # noqa: E402
+from ..route.geometry import Grid  # noqa: E402
 
 
 def plot_plan(plan: Plan, path: str) -> None:
@@ -44,8 +45,10 @@ def plot_plan(plan: Plan, path: str) -> None:
     plt.close(fig)
 
 
-def plot_comparison(grid, s_rec, v_rec, plans: dict, path: str) -> None:
-    """Recorded and planned speed against s, and the path's curvature; saved as PNG."""
+def plot_comparison(grid: Grid, s_rec: np.ndarray, v_rec: np.ndarray, plans: dict[str, Plan],
+                    path: str) -> None:
+    """Recorded speed v_rec (m/s) against s_rec (m) and the plans' speeds on the grid, and
+    the path's curvature; saved as PNG."""
     fig, (ax, kx) = plt.subplots(2, 1, figsize=(10, 7), sharex=True,
                                  gridspec_kw={"height_ratios": [2, 1]})
     ax.plot(s_rec, v_rec, label="recorded (ADS-B, smoothed)", lw=1.2)

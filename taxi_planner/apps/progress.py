@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from typing import TextIO
 
 WIDTH = 24
 LOG_EVERY_S = 30.0  # not a terminal: one line at most this often (and at the end)
@@ -18,7 +19,9 @@ class Progress:
     """Movements done out of `total`. The time left is extrapolated from the work done,
     measured in `work` units (route length), since long routes take longer."""
 
-    def __init__(self, total: int, work: float, stream, skipped: int = 0, failed: int = 0):
+    def __init__(self, total: int, work: float, stream: TextIO, skipped: int = 0,
+                 failed: int = 0):
+        """skipped: movements already done (resumed), failed: how many of them failed."""
         self.total, self.work, self.stream = total, max(work, 1e-9), stream
         self.done, self.failed, self.work_done = skipped, failed, 0.0
         self.skipped = skipped
@@ -27,12 +30,14 @@ class Progress:
         self.last_log = -LOG_EVERY_S
 
     def update(self, movements: int, failed: int, work: float) -> None:
+        """Count `movements` more done, `failed` of them failed, and `work` (m) more done."""
         self.done += movements
         self.failed += failed
         self.work_done += work
         self._show(final=False)
 
     def line(self) -> str:
+        """The bar, counts, rate and the times elapsed and left."""
         elapsed = time.perf_counter() - self.started
         share = self.done / self.total if self.total else 1.0
         bar = "#" * int(WIDTH * share) + "-" * (WIDTH - int(WIDTH * share))
@@ -51,4 +56,5 @@ class Progress:
             self.last_log = now
 
     def close(self) -> None:
+        """The final line (and a newline on a terminal)."""
         self._show(final=True)

@@ -2,11 +2,13 @@
 
 import argparse
 import json
+from collections.abc import Mapping
+from typing import NoReturn, TextIO
 
 from ..errors import USER_ERRORS, InputError
 
 
-def report(exc: BaseException, stream) -> int:
+def report(exc: BaseException, stream: TextIO) -> int:
     """Print the one-line message for a user and return the process exit code."""
     if isinstance(exc, USER_ERRORS):
         print(f"error: {exc}", file=stream)
@@ -21,11 +23,12 @@ def report(exc: BaseException, stream) -> int:
 class OneLineArgumentParser(argparse.ArgumentParser):
     """argparse whose errors are InputErrors: one line and exit code 2, like all bad input."""
 
-    def error(self, message):
+    def error(self, message: str) -> NoReturn:
+        """The usage error as an InputError (argparse would print usage and exit)."""
         raise InputError(message)
 
 
-def write_json(data: dict, target: str) -> None:
+def write_json(data: Mapping[str, object], target: str) -> None:
     """Write data as JSON to the file `target`, or to stdout for `-`."""
     text = json.dumps(data, indent=1)
     if target == "-":

@@ -13,6 +13,7 @@ the take-off roll is cut where the speed first exceeds TAKEOFF_SPEED.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TypedDict
 
 import numpy as np
 from scipy.interpolate import make_smoothing_spline
@@ -22,7 +23,7 @@ from ..errors import InputError
 from ..model import vehicle as model
 from ..model.sideslip import sideslip_from_speeds
 from ..params import Params
-from ..plan import plan_on_grid
+from ..plan import Plan, plan_on_grid
 from ..route.geometry import REVERSAL_ANGLE, Grid, ProfilePath, build_grid
 from ..route.load import RouteInput
 from ..route.smoothing import smooth_polyline
@@ -76,7 +77,30 @@ def smooth_track(route: RouteInput) -> RecordedTrack:
     return RecordedTrack(tt - t[0], sx(tt), sy(tt), v, moving, stopped, raw, route.where, cut)
 
 
-def track_path(track: RecordedTrack):
+class ProfileEvaluation(TypedDict):
+    """A speed profile's time (s), APU fuel (kg) and peak efforts (N m, W, N), and whether
+    they are within the e-taxi limits."""
+
+    travel_time_s: float
+    fuel_kg: float
+    max_torque_nm: float
+    max_motor_power_w: float
+    max_nose_gear_force_n: float
+    within_limits: bool
+
+
+class RecordedEvaluation(ProfileEvaluation):
+    """The recorded profile's, with the standstill (s, kg at APU idle), the pushback left out
+    (m) and the totals with the standstill."""
+
+    stopped_time_s: float
+    stopped_fuel_kg: float
+    pushback_left_out_m: float
+    total_time_s: float
+    total_fuel_kg: float
+
+
+def track_path(track: RecordedTrack) -> tuple[ProfilePath, np.ndarray, np.ndarray, float]:
     """The path of the moving samples, their arc length s (m) and speed (m/s), and the
     length (m) left out before a reversal (a pushback)."""
     x, y, v = track.x[track.moving], track.y[track.moving], track.v[track.moving]
@@ -103,7 +127,7 @@ def track_path(track: RecordedTrack):
     return path, s * path.length / s[-1], v, dropped
 
 
-def evaluate_profile(grid: Grid, v: np.ndarray, params: Params) -> dict:
+def evaluate_profile(grid: Grid, v: np.ndarray, params: Params) -> ProfileEvaluation:
     """Time, APU fuel and peak efforts of a given speed profile v(s) on the grid, by inverse
     dynamics with the planner's model (eqs. 23-25 solved for the efforts, eq. 14 fuel)."""
     ac, apu, mo = params.aircraft, params.apu, params.motor
@@ -128,17 +152,20 @@ def evaluate_profile(grid: Grid, v: np.ndarray, params: Params) -> dict:
                                   and np.abs(eff[:, 2]).max() <= ac.nose_force_max)}
 
 
-def compare(route: RouteInput, params: Params):
-    """Recorded against time-optimal and fuel-optimal plans on the same path."""
+def compare(route: RouteInput, params: Params) -> tuple[
+        RecordedTrack, Grid, tuple[np.ndarray, np.ndarray], RecordedEvaluation, dict[str, Plan]]:
+    """Recorded against time-optimal and fuel-optimal plans on the same path: the track, the
+    grid, the recorded speed (m/s) against s (m), its evaluation, and the plans by name."""
     track = smooth_track(route)
     path, s_rec, v_rec, pushback = track_path(track)
     grid = build_grid(path, params.planner)
-    recorded = evaluate_profile(grid, np.interp(grid.s, s_rec, v_rec), params)
+    profile = evaluate_profile(grid, np.interp(grid.s, s_rec, v_rec), params)
     idle = params.apu.idle_fuel_flow * track.stopped_time
-    recorded.update({"stopped_time_s": track.stopped_time, "stopped_fuel_kg": idle,
-                     "pushback_left_out_m": pushback,
-                     "total_time_s": recorded["travel_time_s"] + track.stopped_time,
-                     "total_fuel_kg": recorded["fuel_kg"] + idle})
+    recorded: RecordedEvaluation = {
+        **profile, "stopped_time_s": track.stopped_time, "stopped_fuel_kg": idle,
+        "pushback_left_out_m": pushback,
+        "total_time_s": profile["travel_time_s"] + track.stopped_time,
+        "total_fuel_kg": profile["fuel_kg"] + idle}
     plans = {name: plan_on_grid(grid, params.replace("planner", epsilon=eps))
              for name, eps in (("time_optimal", 1.0), ("fuel_optimal", 0.0))}
     return track, grid, (s_rec, v_rec), recorded, plans

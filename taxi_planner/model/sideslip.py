@@ -13,12 +13,13 @@ changing is sequential convex programming.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
 from ..compiled import compiled
-from ..params import Params
+from ..params import Aircraft, Params
 from ..route.geometry import Grid
 from ..route.operators import (
     interval_derivative_matrix,
@@ -36,7 +37,7 @@ N_SPEEDS = 200  # candidate speeds per point for the steady cornering limit
 STEADY_MARGIN = 0.9  # first guess at this fraction of the steady cornering limit in b
 
 
-def _nose_and_main(lateral, params: Params):
+def _nose_and_main(lateral: np.ndarray, params: Params) -> tuple[np.ndarray, np.ndarray]:
     """The model's split of a centripetal force (N) between nose gear and main gear."""
     ac = params.aircraft
     nose = lateral * ac.main_gear_x / (ac.nose_gear_x + ac.main_gear_x)
@@ -74,14 +75,15 @@ def initial_speeds(grid: Grid, params: Params) -> np.ndarray:
     return np.minimum.reduce([grid.speed_limit**2, up, down, corner])
 
 
-def _mean_slip(beta, rho, ac):
+def _mean_slip(beta: np.ndarray, rho: float, ac: Aircraft) -> np.ndarray:
     """Mean main-gear slip of eq. (5) for sideslip beta and body turn rate per metre rho."""
     num = np.sin(beta) - ac.main_gear_x * rho
     return -0.5 * (np.arctan(num / (np.cos(beta) - ac.half_track * rho))
                    + np.arctan(num / (np.cos(beta) + ac.half_track * rho)))
 
 
-def _newton(f, x, *, iterations=40, max_step=0.1):
+def _newton(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray, *, iterations: int = 40,
+            max_step: float = 0.1) -> np.ndarray:
     """Solve f(x) = 0 elementwise from x by Newton's method with a numerical slope; steps are
     bounded and a non-finite step leaves x where it is."""
     for _ in range(iterations):
@@ -160,7 +162,7 @@ def sideslip_from_speeds(grid: Grid, b: np.ndarray,
     # lag). Differentiate rho itself, so that the effort map's kappa' - beta'' equals rho'.
     rho_rate = np.gradient(gaussian_filter1d(kappa - rate, RHO_SIGMA / STEP, mode="nearest"), s)
 
-    def sample(at, kappa_rate):
+    def sample(at: np.ndarray, kappa_rate: np.ndarray) -> Sideslip:
         return Sideslip(np.interp(at, s, beta), np.interp(at, s, rate),
                         kappa_rate - np.interp(at, s, rho_rate))
 

@@ -36,7 +36,8 @@ def body_turn_rate(curvature: np.ndarray, slip: Sideslip) -> np.ndarray:
     return curvature - slip.dbeta
 
 
-def main_gear_slip(curvature: np.ndarray, slip: Sideslip, ac: Aircraft):
+def main_gear_slip(curvature: np.ndarray, slip: Sideslip,
+                   ac: Aircraft) -> tuple[np.ndarray, np.ndarray]:
     """Slip angles (alpha_l, alpha_r) in rad, eq. (5) with its leading minus (notes 1).
 
     With v_x = v cos(beta), v_y = v sin(beta), r = (kappa - beta') v the speed cancels.
@@ -49,12 +50,19 @@ def main_gear_slip(curvature: np.ndarray, slip: Sideslip, ac: Aircraft):
     return -np.arctan(num / den_l), -np.arctan(num / den_r)
 
 
-def main_gear_forces(curvature: np.ndarray, slip: Sideslip, ac: Aircraft):
+def main_gear_forces(curvature: np.ndarray, slip: Sideslip,
+                     ac: Aircraft) -> tuple[np.ndarray, np.ndarray]:
     """Lateral forces (F_yl, F_yr) in N: linear tyres saturating at F_yi,max, eq. (6)."""
     alpha_l, alpha_r = main_gear_slip(curvature, slip, ac)
     cap = ac.main_force_max
     c = ac.main_cornering_stiffness
     return np.clip(c * alpha_l, -cap, cap), np.clip(c * alpha_r, -cap, cap)
+
+
+def _main_force(curvature: np.ndarray, slip: Sideslip, ac: Aircraft) -> np.ndarray:
+    """F_yl + F_yr in N, added from 0 as sum() adds them (a zero force sums to +0, not -0)."""
+    f_l, f_r = main_gear_forces(curvature, slip, ac)
+    return 0 + f_l + f_r
 
 
 def nose_kinematic_angle(curvature: np.ndarray, slip: Sideslip, ac: Aircraft) -> np.ndarray:
@@ -80,6 +88,8 @@ class EffortMap:
     D_ddbeta: np.ndarray | None = None
 
     def efforts(self, a: np.ndarray, b: np.ndarray, slip: Sideslip | None = None) -> np.ndarray:
+        """(T_l, T_r, F_yf) per point at accelerations a (m/s^2) and b = v^2 (m^2/s^2), with
+        the sideslip's terms where the map has them and a sideslip is given."""
         out = self.A * a[:, None] + self.B * b[:, None] + self.C
         if self.D_beta is not None and slip is not None:
             out = (out + self.D_beta * slip.beta[:, None] + self.D_dbeta * slip.dbeta[:, None]
@@ -87,19 +97,20 @@ class EffortMap:
         return out
 
 
-def _main_force_slopes(curvature, slip: Sideslip, ac: Aircraft):
+def _main_force_slopes(curvature: np.ndarray, slip: Sideslip,
+                       ac: Aircraft) -> tuple[np.ndarray, np.ndarray]:
     """d(F_yl + F_yr)/d beta and d/d beta' at the given sideslip (central differences)."""
     h = 1e-6
 
-    def total(beta, dbeta):
-        return sum(main_gear_forces(curvature, Sideslip(beta, dbeta, slip.ddbeta), ac))
+    def total(beta: np.ndarray, dbeta: np.ndarray) -> np.ndarray:
+        return _main_force(curvature, Sideslip(beta, dbeta, slip.ddbeta), ac)
 
     d_beta = (total(slip.beta + h, slip.dbeta) - total(slip.beta - h, slip.dbeta)) / (2 * h)
     d_dbeta = (total(slip.beta, slip.dbeta + h) - total(slip.beta, slip.dbeta - h)) / (2 * h)
     return d_beta, d_dbeta
 
 
-def interval_curvature(s: np.ndarray, curvature: np.ndarray):
+def interval_curvature(s: np.ndarray, curvature: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(kappa, kappa') per interval: the midpoint curvature and the interval's slope, exact
     where the curvature is linear between grid nodes (the grid has a node at every break)."""
     return midpoints(curvature), np.diff(curvature) / np.diff(s)
@@ -116,7 +127,7 @@ def effort_map(curvature: np.ndarray, curvature_rate: np.ndarray, slip: Sideslip
     """
     n = curvature.size
     cb, sb = np.cos(slip.beta), np.sin(slip.beta)
-    f_main = sum(main_gear_forces(curvature, slip, ac))
+    f_main = _main_force(curvature, slip, ac)
     m, rr, aw = ac.mass, ac.wheel_radius, ac.half_track
     one, zero = np.ones(n), np.zeros(n)
     # eq. (23): T_l + T_r = R_R (m a_x + F_r)
@@ -132,7 +143,7 @@ def effort_map(curvature: np.ndarray, curvature_rate: np.ndarray, slip: Sideslip
     d_b = k * (yaw_b - ac.nose_gear_x * f_b)
     d_c = k * (-ac.nose_gear_x * f_c + ac.main_gear_x * f_main) + zero
 
-    def split(s, d, f):
+    def split(s: np.ndarray, d: np.ndarray, f: np.ndarray) -> np.ndarray:
         return np.column_stack([0.5 * (s - d), 0.5 * (s + d), f])
 
     if not free_beta:
@@ -142,12 +153,15 @@ def effort_map(curvature: np.ndarray, curvature_rate: np.ndarray, slip: Sideslip
     # F_main = F(beta_hat) + F_beta (beta - beta_hat) + F_dbeta (beta' - beta_hat'), and in
     # the yaw acceleration beta'' b ~ beta_hat'' b + beta'' b_hat - beta_hat'' b_hat (so for
     # beta' a), the terms in a and b being those of the prescribed map above.
+    if a_hat is None or b_hat is None:
+        raise TypeError("effort_map: free_beta needs a_hat and b_hat")
     m_beta, m_dbeta = _main_force_slopes(curvature, slip, ac)
     shift = -(m_beta * slip.beta + m_dbeta * slip.dbeta)
     f_c = f_c - shift
     j = ac.yaw_inertia
 
-    def through_main(main):  # F_yf = ... - F_main; T_diff = k (-b_f F_yf + b_h F_main)
+    def through_main(main: np.ndarray) -> np.ndarray:
+        # F_yf = ... - F_main; T_diff = k (-b_f F_yf + b_h F_main)
         return split(zero, k * (ac.nose_gear_x + ac.main_gear_x) * main, -main)
 
     d_c = (k * (-ac.nose_gear_x * f_c + ac.main_gear_x * (f_main + shift))
@@ -157,8 +171,10 @@ def effort_map(curvature: np.ndarray, curvature_rate: np.ndarray, slip: Sideslip
                      through_main(m_beta), through_main(m_dbeta) + yaw_dbeta, yaw_ddbeta)
 
 
-def dynamics_residuals(a, b, torque_l, torque_r, nose_force, curvature, curvature_rate,
-                       slip: Sideslip, ac: Aircraft) -> np.ndarray:
+def dynamics_residuals(a: np.ndarray, b: np.ndarray, torque_l: np.ndarray,
+                       torque_r: np.ndarray, nose_force: np.ndarray, curvature: np.ndarray,
+                       curvature_rate: np.ndarray, slip: Sideslip,
+                       ac: Aircraft) -> np.ndarray:
     """Residuals of eqs. (23), (24) in N and (25) in N m, recomputed from the arrays."""
     cb, sb = np.cos(slip.beta), np.sin(slip.beta)
     f_l, f_r = main_gear_forces(curvature, slip, ac)
@@ -191,7 +207,7 @@ def steering_angle(nose_force: np.ndarray, curvature: np.ndarray, slip: Sideslip
 
 
 def steering_slopes(nose_force: np.ndarray, curvature: np.ndarray, slip: Sideslip,
-                    ac: Aircraft):
+                    ac: Aircraft) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The steering angle of eq. (4) linearised at (F_yf, beta, beta'):
     delta ~ delta0 + d_force (F_yf - F0) + d_beta (beta - beta0) + d_dbeta (beta' - beta0').
 
@@ -205,7 +221,7 @@ def steering_slopes(nose_force: np.ndarray, curvature: np.ndarray, slip: Sidesli
     slope = 1 - nose_force * np.sin(delta) / (cf * np.cos(delta) ** 2)
     h = 1e-6
 
-    def phi(beta, dbeta):
+    def phi(beta: np.ndarray, dbeta: np.ndarray) -> np.ndarray:
         return nose_kinematic_angle(curvature, Sideslip(beta, dbeta, slip.ddbeta), ac)
 
     d_phi_beta = (phi(slip.beta + h, slip.dbeta) - phi(slip.beta - h, slip.dbeta)) / (2 * h)
@@ -218,25 +234,28 @@ def motor_power(torque: np.ndarray, v: np.ndarray, ac: Aircraft) -> np.ndarray:
     return torque * v / ac.wheel_radius
 
 
-def wheel_speed_factors(curvature: np.ndarray, ac: Aircraft):
+def wheel_speed_factors(curvature: np.ndarray, ac: Aircraft) -> tuple[np.ndarray, np.ndarray]:
     """omega / (v / R_R) of the left and right wheel: 1 -/+ a kappa (yaw included)."""
     return 1 - ac.half_track * curvature, 1 + ac.half_track * curvature
 
 
-def wheel_powers(torque_l, torque_r, v, curvature, ac: Aircraft):
+def wheel_powers(torque_l: np.ndarray, torque_r: np.ndarray, v: np.ndarray,
+                 curvature: np.ndarray, ac: Aircraft) -> tuple[np.ndarray, np.ndarray]:
     """Motor powers (P_l, P_r) in W with the true wheel speeds (1 -/+ a kappa) v / R_R."""
     w_l, w_r = wheel_speed_factors(curvature, ac)
     return motor_power(torque_l, v * w_l, ac), motor_power(torque_r, v * w_r, ac)
 
 
-def power_torque_limit(b, curvature, ac: Aircraft, mo: Motor):
+def power_torque_limit(b: np.ndarray, curvature: np.ndarray, ac: Aircraft,
+                       mo: Motor) -> np.ndarray:
     """Torque in N m that eq. (12) allows the faster wheel at b = v^2:
     P_max R_R / ((1 + a |kappa|) sqrt b)."""
     outer = 1 + ac.half_track * np.abs(curvature)
     return mo.power_max * ac.wheel_radius / (outer * np.sqrt(np.maximum(b, 1e-12)))
 
 
-def fuel_flow(torque_l, torque_r, v, ac: Aircraft, apu: Apu) -> np.ndarray:
+def fuel_flow(torque_l: np.ndarray, torque_r: np.ndarray, v: np.ndarray, ac: Aircraft,
+              apu: Apu) -> np.ndarray:
     """APU fuel flow in kg/s, eq. (14); braking power is dissipated, not stored."""
     drive = (np.maximum(motor_power(torque_l, v, ac), 0)
              + np.maximum(motor_power(torque_r, v, ac), 0))
@@ -248,7 +267,8 @@ def interval_times(s: np.ndarray, v: np.ndarray) -> np.ndarray:
     return 2.0 * np.diff(s) / (v[:-1] + v[1:])
 
 
-def interval_time_tangent(s: np.ndarray, b_hat: np.ndarray, rest: np.ndarray | None = None):
+def interval_time_tangent(s: np.ndarray, b_hat: np.ndarray, rest: np.ndarray | None = None
+                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Tangent of the interval time dt(b_i, b_i+1) = 2 ds / (sqrt b_i + sqrt b_i+1) at b_hat:
     dt ~ dt0 + g_lo (b_i - b_hat_i) + g_hi (b_i+1 - b_hat_i+1), in s and s/(m^2/s^2).
 
@@ -276,7 +296,7 @@ def heat_integral(torque: np.ndarray, dt: np.ndarray) -> float:
     return float(np.sum(dt * torque * torque))
 
 
-def cooling_factors(dt: np.ndarray, motor: Motor):
+def cooling_factors(dt: np.ndarray, motor: Motor) -> tuple[np.ndarray, np.ndarray]:
     """Per interval of eq. (13) solved with constant heating: (decay, gain) with
     theta_k+1 - theta_amb = decay (theta_k - theta_amb) + k_h gain (dt T^2), where
     decay = exp(-k_c dt) and gain = (1 - decay) / (k_c dt) (1 without cooling)."""

@@ -5,10 +5,13 @@ All lengths in metres, angles in radians, curvature in 1/m (positive turning lef
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
+from typing import Protocol
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.interpolate import make_interp_spline
 
 from ..compiled import compiled
@@ -19,6 +22,8 @@ REVERSAL_ANGLE = np.deg2rad(150.0)  # a vertex turning more than this is a hairp
 TABLE_STEP = 0.25  # m, arc-length table resolution
 MIN_CLOTHOID_INTERVALS = 3  # grid intervals at least in every piece where curvature changes
 MIN_BREAK_GAP = 0.5  # m: a break closer than this to the previous one is not a node of its own
+
+SpeedLimitAt = Callable[[np.ndarray], np.ndarray]  # arc lengths (m) to speed limits (m/s)
 
 
 @dataclass(frozen=True)
@@ -71,7 +76,8 @@ class Grid:
         return out
 
 
-def clean_points(x, y, where: str = "route") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def clean_points(x: ArrayLike, y: ArrayLike,
+                 where: str = "route") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Check input points and drop exact consecutive repeats (zero-length segments).
 
     Returns x, y and, per point kept, its pose index in the input. Raises InputError naming
@@ -93,18 +99,19 @@ def clean_points(x, y, where: str = "route") -> tuple[np.ndarray, np.ndarray, np
     return x[keep], y[keep], np.flatnonzero(keep)
 
 
-def vertex_turns(x, y) -> np.ndarray:
+def vertex_turns(x: ArrayLike, y: ArrayLike) -> np.ndarray:
     """Absolute heading change (rad) at each interior vertex of a polyline without repeats."""
     heading = np.arctan2(np.diff(y), np.diff(x))
     return np.abs(np.angle(np.exp(1j * np.diff(heading))))
 
 
-def reversals(x, y) -> np.ndarray:
+def reversals(x: ArrayLike, y: ArrayLike) -> np.ndarray:
     """Indices of the interior vertices that turn back by more than REVERSAL_ANGLE."""
     return np.flatnonzero(vertex_turns(x, y) > REVERSAL_ANGLE) + 1
 
 
-def check_reversals(x, y, pose: np.ndarray, where: str, first_pose: int = 0) -> None:
+def check_reversals(x: np.ndarray, y: np.ndarray, pose: np.ndarray, where: str,
+                    first_pose: int = 0) -> None:
     """InputError naming the first reversal (pose index in the input, s in m), if any."""
     back = reversals(x, y)
     if back.size:
@@ -115,7 +122,8 @@ def check_reversals(x, y, pose: np.ndarray, where: str, first_pose: int = 0) -> 
                          f"(s = {s_at:,.1f} m): the route turns back by {turn:.0f} deg")
 
 
-def clean_polyline(x, y, where: str = "route") -> tuple[np.ndarray, np.ndarray]:
+def clean_polyline(x: ArrayLike, y: ArrayLike,
+                   where: str = "route") -> tuple[np.ndarray, np.ndarray]:
     """Check input points and drop exact consecutive repeats (zero-length segments).
 
     Raises InputError naming the pose index (and s in m) of NaN/inf values, too few distinct
@@ -126,7 +134,8 @@ def clean_polyline(x, y, where: str = "route") -> tuple[np.ndarray, np.ndarray]:
     return x, y
 
 
-def segment_distance(px, py, ax, ay, bx, by) -> np.ndarray:
+def segment_distance(px: np.ndarray, py: np.ndarray, ax: np.ndarray, ay: np.ndarray,
+                     bx: np.ndarray, by: np.ndarray) -> np.ndarray:
     """Distance (m) from points p to segments [a, b], elementwise (broadcasting)."""
     dx, dy = bx - ax, by - ay
     den = np.maximum(dx * dx + dy * dy, 1e-300)
@@ -134,7 +143,7 @@ def segment_distance(px, py, ax, ay, bx, by) -> np.ndarray:
     return np.hypot(ax + t * dx - px, ay + t * dy - py)
 
 
-def simplify_polyline(x, y, tol: float) -> np.ndarray:
+def simplify_polyline(x: ArrayLike, y: ArrayLike, tol: float) -> np.ndarray:
     """Douglas-Peucker: the indices of the vertices to keep (ends included) so that every
     dropped one lies within tol (m) of the simplified polyline.
 
@@ -148,7 +157,7 @@ def simplify_polyline(x, y, tol: float) -> np.ndarray:
 
 
 @compiled
-def _douglas_peucker(x, y, tol, keep):
+def _douglas_peucker(x: np.ndarray, y: np.ndarray, tol: float, keep: np.ndarray) -> None:
     """Marks in keep the vertices Douglas-Peucker keeps: the ends, then recursively (by a
     stack of index spans) the farthest vertex from each span's chord (the first of equals),
     if it is farther than tol; the distance to the chord segment as segment_distance."""
@@ -173,10 +182,29 @@ def _douglas_peucker(x, y, tol, keep):
             stack.append((at, j))
 
 
-class SmoothPath:
-    """Quintic interpolating spline through the points, parametrised by arc length."""
+class RoutePath(Protocol):
+    """What the grid, the route's preparation and the mock aircraft read of a path
+    (SmoothPath or ProfilePath): its length, its geometry at arc lengths s (m) and its dense
+    arc-length table, and the arc lengths (m) of its curvature breaks, None where its
+    curvature is smooth."""
 
-    def __init__(self, x, y, where: str = "route"):
+    where: str  # names the route in messages
+    breaks: np.ndarray | None
+
+    @property
+    def length(self) -> float: ...
+
+    def sample(self, s: np.ndarray) -> dict[str, np.ndarray]: ...
+
+    def table(self) -> dict[str, np.ndarray]: ...
+
+
+class SmoothPath:
+    """Quintic interpolating spline through the points (m), parametrised by arc length."""
+
+    breaks: np.ndarray | None = None  # a spline's curvature is smooth: no breaks
+
+    def __init__(self, x: ArrayLike, y: ArrayLike, where: str = "route"):
         x, y = clean_polyline(x, y, where)
         chord = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
         degree = min(5, x.size - 1)
@@ -233,7 +261,9 @@ class ProfilePath:
     curvature profile has a kink (fillet, clothoid and arc junctions); it is linear between.
     """
 
-    def __init__(self, s, x, y, heading, curvature, where: str = "route", breaks=None):
+    def __init__(self, s: ArrayLike, x: ArrayLike, y: ArrayLike, heading: ArrayLike,
+                 curvature: ArrayLike, where: str = "route", breaks: ArrayLike | None = None):
+        """s, x, y in m, heading in rad, curvature in 1/m, one value per sample."""
         self._s, self._x, self._y = np.asarray(s), np.asarray(x), np.asarray(y)
         self.breaks = None if breaks is None else np.asarray(breaks, dtype=float)
         self._heading, self._kappa = np.asarray(heading), np.asarray(curvature)
@@ -241,10 +271,14 @@ class ProfilePath:
 
     @property
     def length(self) -> float:
+        """Total arc length in m."""
         return float(self._s[-1])
 
     def sample(self, s: np.ndarray) -> dict[str, np.ndarray]:
-        def at(a):
+        """x, y (m), heading (rad), curvature (1/m) and curvature rate (1/m^2) at arc lengths
+        s (m)."""
+
+        def at(a: np.ndarray) -> np.ndarray:
             return np.interp(s, self._s, a)
 
         # kappa is linear between samples: its rate is that of the sample interval holding
@@ -258,6 +292,7 @@ class ProfilePath:
                     curvature=at(self._kappa), curvature_rate=rate)
 
     def table(self) -> dict[str, np.ndarray]:
+        """The samples' arc lengths s (m) with their geometry, as sample() gives it."""
         return dict(s=self._s, **self.sample(self._s))
 
 
@@ -333,7 +368,7 @@ def with_nodes(s: np.ndarray, extra: np.ndarray, start: float = 0.0) -> np.ndarr
     return s
 
 
-def build_grid(path: SmoothPath | ProfilePath, planner: Planner, limit_at=None,
+def build_grid(path: RoutePath, planner: Planner, limit_at: SpeedLimitAt | None = None,
                extra_nodes: np.ndarray | None = None, start: float | None = None) -> Grid:
     """Resample the path onto the paper's grid (ds_curve in curves, ds_straight on straights;
     on a path with curvature breaks, a node at every break: piece_nodes).
@@ -342,7 +377,7 @@ def build_grid(path: SmoothPath | ProfilePath, planner: Planner, limit_at=None,
     extra_nodes (m), if given, each get a node; start (m), if given, is the first node (the
     route's s is kept: with_nodes). planner.start_speed applies at the first node.
     """
-    breaks = getattr(path, "breaks", None)
+    breaks = path.breaks
     if breaks is not None:
         s = piece_nodes(breaks, path.sample(breaks)["curvature"], planner)
     else:

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import InputError
 from .reference import ReferenceRoute
@@ -37,10 +38,11 @@ class RouteInput:
     dwell: np.ndarray | None = None  # s per vertex: a hold-short stop (v = 0) there; 0 = none
 
 
-def lonlat_to_local(lon, lat, lon0: float, lat0: float) -> tuple[np.ndarray, np.ndarray]:
+def lonlat_to_local(lon: ArrayLike, lat: ArrayLike, lon0: float,
+                    lat0: float) -> tuple[np.ndarray, np.ndarray]:
     """East/north in m of (lon, lat) in degrees, in the tangent plane at (lon0, lat0)."""
 
-    def ecef(lo, la):
+    def ecef(lo: ArrayLike, la: ArrayLike) -> np.ndarray:
         lo, la = np.deg2rad(lo), np.deg2rad(la)
         n = WGS84_A / np.sqrt(1 - WGS84_E2 * np.sin(la) ** 2)
         return np.array([n * np.cos(la) * np.cos(lo), n * np.cos(la) * np.sin(lo),
@@ -109,17 +111,21 @@ def _read_geojson(text: str, where: str) -> RouteInput:
     return route_from_geojson(doc, where)
 
 
-def route_from_geojson(doc, where: str) -> RouteInput:
+def route_from_geojson(doc: object, where: str) -> RouteInput:
     """A route from a parsed GeoJSON object (as for a .geojson file); `where` names it in
     messages (for example one feature of a file of movements)."""
-    coords, limits, times, arrive, dwell = [], [], [], [], []
+    coords: list[np.ndarray] = []  # per feature: (lon, lat) in degrees per vertex
+    limits: list[np.ndarray] = []  # m/s per vertex, nan = none
+    times: list[np.ndarray] = []  # s per vertex
+    arrive: list[np.ndarray] = []  # s after the start per vertex, nan = none
+    dwell: list[np.ndarray] = []  # s per vertex, 0 = none
     features = _line_features(doc, where)
     for k, feature in enumerate(features):
         key = f"features[{k}]" if len(features) > 1 else "geometry"
         geom = feature.get("geometry") or {}
-        parts = geom.get("coordinates")
-        if geom.get("type") == "LineString":
-            parts = [parts]
+        coordinates = geom.get("coordinates")  # missing (None): no parts, the error below
+        parts = ([] if coordinates is None else
+                 [coordinates] if geom.get("type") == "LineString" else coordinates)
         try:
             arr = np.concatenate([np.array(p, dtype=float).reshape(-1, np.shape(p)[-1])
                                   for p in parts])[:, :2]
@@ -153,14 +159,14 @@ def route_from_geojson(doc, where: str) -> RouteInput:
         raise InputError(f"{where}: properties.times_s has {stamp.size} entries for "
                          f"{lon.size} vertices")
     limit = _check_limits(np.concatenate(limits), where)
-    arrive_by, wait = np.concatenate(arrive), np.concatenate(dwell)
-    arrive_by = arrive_by if np.isfinite(arrive_by).any() else None
-    wait = wait if np.any(wait != 0) else None
+    arrive_all, dwell_all = np.concatenate(arrive), np.concatenate(dwell)
+    arrive_by = arrive_all if np.isfinite(arrive_all).any() else None
+    wait = dwell_all if np.any(dwell_all != 0) else None
     return RouteInput(x, y, where, stamp, limit if np.isfinite(limit).any() else None,
                       arrive_by=arrive_by, dwell=wait)
 
 
-def _line_features(doc, where: str) -> list[dict]:
+def _line_features(doc: object, where: str) -> list[dict]:
     if not isinstance(doc, dict):
         raise InputError(f"{where}: not a GeoJSON object")
     kind = doc.get("type")

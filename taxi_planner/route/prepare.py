@@ -13,7 +13,9 @@ from ..params import Planner
 from .geometry import (
     Grid,
     ProfilePath,
+    RoutePath,
     SmoothPath,
+    SpeedLimitAt,
     build_grid,
     clean_points,
     reversals,
@@ -50,7 +52,7 @@ def already_smooth(route: RouteInput) -> bool:
 @dataclass(frozen=True)
 class PreparedRoute:
     grid: Grid
-    path: SmoothPath | ProfilePath
+    path: RoutePath  # a SmoothPath, or a ProfilePath of the smoothed corners
     smoothed: SmoothedRoute | None  # None where the points were splined as given
     # m, route length left out as a pushback before the forward taxi and after it
     pushback_left_out_m: dict[str, float] = dataclasses.field(
@@ -79,8 +81,11 @@ def split_pushbacks(route: RouteInput, tolerance: float) -> tuple[RouteInput, di
         return route, left_out
     a, b = int(pose[i0]), int(pose[i1]) + 1
 
-    def cut(values):
-        return None if values is None else np.asarray(values)[a:b]
+    def cut(values: np.ndarray) -> np.ndarray:
+        return np.asarray(values)[a:b]
+
+    def cut_given(values: np.ndarray | None) -> np.ndarray | None:
+        return None if values is None else cut(values)
 
     for key, values, empty in (("arrive_by", route.arrive_by, np.nan),
                                ("dwell_s", route.dwell, 0.0)):
@@ -90,9 +95,11 @@ def split_pushbacks(route: RouteInput, tolerance: float) -> tuple[RouteInput, di
             if given.any():
                 raise InputError(f"{route.where}: pose {route.first_pose + int(np.argmax(given))}"
                                  f": {key} on a pushback that is left out of the plan")
-    return dataclasses.replace(route, x=cut(route.x), y=cut(route.y), times=cut(route.times),
-                               speed_limit=cut(route.speed_limit), arrive_by=cut(route.arrive_by),
-                               dwell=cut(route.dwell), first_pose=route.first_pose + a), left_out
+    return dataclasses.replace(route, x=cut(route.x), y=cut(route.y),
+                               times=cut_given(route.times),
+                               speed_limit=cut_given(route.speed_limit),
+                               arrive_by=cut_given(route.arrive_by), dwell=cut_given(route.dwell),
+                               first_pose=route.first_pose + a), left_out
 
 
 def corner_speed_limit(turn: float, planner: Planner) -> float:
@@ -103,21 +110,25 @@ def corner_speed_limit(turn: float, planner: Planner) -> float:
                                                    - planner.speed_limit_straight)
 
 
-def _vertex_limits(route: RouteInput, sx: np.ndarray, sy: np.ndarray, s: np.ndarray):
-    """Per-vertex limits (applying from a vertex to the next) as a function of path s."""
+def _vertex_limits(route: RouteInput, sx: np.ndarray, sy: np.ndarray,
+                   s: np.ndarray) -> SpeedLimitAt | None:
+    """Per-vertex limits (m/s, applying from a vertex to the next) as a function of path s
+    (m); None without any."""
     if route.speed_limit is None or not np.isfinite(route.speed_limit).any():
         return None
     s_vertex = vertex_arc_lengths(route.x, route.y, sx, sy, s)
     limits = np.where(np.isfinite(route.speed_limit), route.speed_limit, np.inf)
 
-    def at(q):
+    def at(q: np.ndarray) -> np.ndarray:
         idx = np.clip(np.searchsorted(s_vertex, q, side="right") - 1, 0, limits.size - 1)
         return limits[idx]
 
     return at
 
 
-def _scheduled_grid(route: RouteInput, path, planner: Planner, limit_at, samples,
+def _scheduled_grid(route: RouteInput, path: RoutePath, planner: Planner,
+                    limit_at: SpeedLimitAt | None,
+                    samples: tuple[np.ndarray, np.ndarray, np.ndarray],
                     start: StartState | None, arrive_by: float | None) -> Grid:
     """The grid from the start state on, with the route's deadlines and stops at its nodes
     (route.schedule); samples: the path's (x, y, s) that the vertices map to."""
@@ -144,12 +155,12 @@ def prepare_route(route: RouteInput, planner: Planner, start: StartState | None 
     route, pushback = split_pushbacks(route, SIMPLIFY_SHARE * planner.max_deviation)
     if route.smooth or planner.smoothing == "spline" or (
             planner.smoothing == "auto" and already_smooth(route)):
-        path = SmoothPath(route.x, route.y, route.where)
-        s_samples = path.table()
+        spline = SmoothPath(route.x, route.y, route.where)
+        s_samples = spline.table()
         samples = (s_samples["x"], s_samples["y"], s_samples["s"])
         vertex = _vertex_limits(route, *samples)
-        grid = _scheduled_grid(route, path, planner, vertex, samples, start, arrive_by)
-        return PreparedRoute(grid, path, None, pushback)
+        grid = _scheduled_grid(route, spline, planner, vertex, samples, start, arrive_by)
+        return PreparedRoute(grid, spline, None, pushback)
     smoothed = smooth_polyline(route.x, route.y, planner.min_turn_radius,
                                planner.max_deviation, route.where, route.first_pose)
     path = ProfilePath(smoothed.s, smoothed.x, smoothed.y, smoothed.heading,
@@ -157,7 +168,7 @@ def prepare_route(route: RouteInput, planner: Planner, start: StartState | None 
     vertex = _vertex_limits(route, smoothed.x, smoothed.y, smoothed.s)
     spans = [(a, b, corner_speed_limit(t, planner)) for a, b, t in smoothed.spans]
 
-    def limit_at(q):
+    def limit_at(q: np.ndarray) -> np.ndarray:
         out = np.full(np.shape(q), np.inf)
         for a, b, v in spans:
             out[(q >= a) & (q <= b)] = np.minimum(out[(q >= a) & (q <= b)], v)

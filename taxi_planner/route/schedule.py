@@ -10,11 +10,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
 from ..errors import InputError
+from ..params import Planner
 
 
 @dataclass(frozen=True)
@@ -39,7 +42,8 @@ def check_start(start: StartState, length: float, where: str) -> None:
         raise InputError(f"{where}: start acceleration {start.acceleration} m/s^2 is not finite")
 
 
-def per_vertex_values(values, n_vertices: int, key: str, where: str, empty: float) -> np.ndarray:
+def per_vertex_values(values: object, n_vertices: int, key: str, where: str,
+                      empty: float) -> np.ndarray:
     """A per-vertex GeoJSON property list (None entries -> empty) as floats."""
     if not isinstance(values, list):
         raise InputError(f"{where}: {key} must be a list, one entry per vertex")
@@ -73,7 +77,8 @@ def check_schedule(arrive_by: np.ndarray | None, dwell: np.ndarray | None,
                                  "must be at an interior vertex")
 
 
-def vertex_arc_lengths(x, y, sx: np.ndarray, sy: np.ndarray, s: np.ndarray) -> np.ndarray:
+def vertex_arc_lengths(x: ArrayLike, y: ArrayLike, sx: np.ndarray, sy: np.ndarray,
+                       s: np.ndarray) -> np.ndarray:
     """s (m) of the nearest path sample (sx, sy, s) to each vertex (x, y), monotone."""
     _, nearest = cKDTree(np.column_stack([sx, sy])).query(np.column_stack([x, y]))
     return np.maximum.accumulate(s[nearest])
@@ -143,13 +148,23 @@ def _nearest(s_nodes: np.ndarray, q: np.ndarray) -> np.ndarray:
     return np.where(q - s_nodes[i - 1] <= s_nodes[i] - q, i - 1, i)
 
 
-def rest_nodes(grid, planner) -> np.ndarray:
+class GridStops(Protocol):
+    """What rest_nodes reads of a grid (a route.geometry.Grid): its size and the indices of
+    its hold-short stops."""
+
+    @property
+    def n_points(self) -> int: ...
+
+    @property
+    def stops(self) -> np.ndarray: ...
+
+
+def rest_nodes(grid: GridStops, planner: Planner) -> np.ndarray:
     """The nodes where b = 0: the hold-short stops, the first node from standstill (a start
     state at rest) and the last with planner.end_speed = 0. There sqrt(b) = 0 is a constant,
     not a cone at its tip (where a solver's feasibility tolerance leaves sqrt(b) ~ 1e-4 of
     v_ref and the time epigraph inexact), and the tangents at b (power, interval time) are
-    replaced (solve.problem.power_tangent, model.interval_time_tangent).
-    grid: a route.geometry.Grid, planner: params.Planner."""
+    replaced (solve.problem.power_tangent, model.interval_time_tangent)."""
     first = [0] if planner.start_speed == 0 else []
     last = [grid.n_points - 1] if planner.end_speed == 0 else []
     return np.concatenate([first, grid.stops, last]).astype(int)

@@ -23,9 +23,11 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
 from ..errors import InputError
@@ -104,8 +106,10 @@ class UnitFillet:
         tangent = float(a @ np.array([x[-1], y[-1]]) / (a @ a))
         return cls(x, y, psi, kappa, tangent)
 
-    def place(self, corner: Corner, radius: float, step: float = SAMPLE_STEP):
-        """World samples (x, y, kappa, heading) of this fillet at radius R for the corner."""
+    def place(self, corner: Corner, radius: float, step: float = SAMPLE_STEP
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """World samples (x, y in m, kappa in 1/m, heading in rad) of this fillet at radius R
+        (m) for the corner, about `step` m apart."""
         unit_step = abs(self.x[1] - self.x[0]) if self.x.size > 1 else UNIT_STEP
         stride = max(int(step / (radius * max(unit_step, 1e-12))), 1)
         idx = np.arange(0, self.x.size, stride)
@@ -142,7 +146,7 @@ class PolylineDistance:
     a k-d tree of their midpoints, within the radius that can hold the nearest one.
     """
 
-    def __init__(self, vx, vy):
+    def __init__(self, vx: ArrayLike, vy: ArrayLike):
         vx, vy = np.asarray(vx, dtype=float), np.asarray(vy, dtype=float)
         if vx.size == 1:
             vx, vy = np.repeat(vx, 2), np.repeat(vy, 2)
@@ -150,12 +154,12 @@ class PolylineDistance:
         long = np.hypot(bx - ax, by - ay) > SHORT_SEGMENT
         self.long = ax[long], ay[long], bx[long], by[long]
         self.short = ax[~long], ay[~long], bx[~long], by[~long]
-        self.tree = None
+        self.tree: cKDTree | None = None
         if (~long).any():
             ax, ay, bx, by = self.short
             self.tree = cKDTree(np.column_stack([ax + bx, ay + by]) / 2)
 
-    def __call__(self, px, py) -> np.ndarray:
+    def __call__(self, px: ArrayLike, py: ArrayLike) -> np.ndarray:
         px, py = np.asarray(px, dtype=float).ravel(), np.asarray(py, dtype=float).ravel()
         best = np.full(px.size, np.inf)
         la, lb, lc, ld = self.long
@@ -180,13 +184,15 @@ class PolylineDistance:
         return upper
 
 
-def distance_to_polyline(px, py, vx, vy) -> np.ndarray:
-    """Exact distance (m) from each point to the nearest point of the polyline."""
+def distance_to_polyline(px: ArrayLike, py: ArrayLike, vx: ArrayLike,
+                         vy: ArrayLike) -> np.ndarray:
+    """Exact distance (m) from each point (px, py) to the nearest point of the polyline
+    (vx, vy), all in m."""
     return PolylineDistance(vx, vy)(px, py)
 
 
-def _deviation_radius(corner: Corner, unit: UnitFillet, vx, vy, budget: float,
-                      distance: PolylineDistance) -> float:
+def _deviation_radius(corner: Corner, unit: UnitFillet, vx: np.ndarray, vy: np.ndarray,
+                      budget: float, distance: PolylineDistance) -> float:
     """The largest R whose fillet stays within `budget` (m) of the original polyline near
     the corner (`distance`, to its stretch from two vertices before the corner to two after),
     by _largest_within.
@@ -197,7 +203,7 @@ def _deviation_radius(corner: Corner, unit: UnitFillet, vx, vy, budget: float,
     first = np.array([vx[corner.first], vy[corner.first]])
     last = np.array([vx[corner.last], vy[corner.last]])
 
-    def dev(radius):
+    def dev(radius: float) -> float:
         x, y, _, _ = unit.place(corner, radius, step=max(radius * 0.01, 0.05))
         start, end = np.array([x[0], y[0]]), np.array([x[-1], y[-1]])
         extra = [np.linspace(first, start, 20)] if (start - first) @ corner.d_in > 0 else []
@@ -213,8 +219,8 @@ def _deviation_radius(corner: Corner, unit: UnitFillet, vx, vy, budget: float,
     return _largest_within(dev, budget, MAX_RADIUS, top)
 
 
-def _largest_within(dev, budget: float, hi: float, dev_hi: float, rel: float = 1e-3,
-                    floor: float = 1e-3, max_evaluations: int = 60) -> float:
+def _largest_within(dev: Callable[[float], float], budget: float, hi: float, dev_hi: float,
+                    rel: float = 1e-3, floor: float = 1e-3, max_evaluations: int = 60) -> float:
     """R in [floor, hi] at the edge of dev(R) <= budget, to rel: lo with dev(lo) <= budget
     and a probed R above it, within rel, with dev(R) > budget; or 0 if no probe down to
     floor is within. dev(hi) = dev_hi > budget.
@@ -256,6 +262,7 @@ def _largest_within(dev, budget: float, hi: float, dev_hi: float, rel: float = 1
     while hi - lo >= rel * hi and evaluations < max_evaluations:
         u_lo, u_hi = np.log(lo), np.log(hi)
         r = np.exp((u_lo * f_hi - u_hi * f_lo) / (f_hi - f_lo))
+        probes: tuple[float, ...]
         if min(r - lo, hi - r) < 2 * rel * r:  # close to an end: probe either side of it
             r = min(max(r, lo * (1 + 0.6 * rel)), hi * (1 - 0.6 * rel))
             probes = (r * (1 - 0.4 * rel), r * (1 + 0.4 * rel))
@@ -291,8 +298,14 @@ def _merge(a: Corner, b: Corner) -> Corner | None:
     return merged
 
 
-def _radii(corners, ends, max_deviation, vx, vy, window):
-    """Per corner: (allowed R, R the segments allow, R the deviation allows, limiting side).
+Window = Callable[[Corner], PolylineDistance]  # the input points near a corner
+
+
+def _radii(corners: list[Corner], ends: list[np.ndarray], max_deviation: float,
+           vx: np.ndarray, vy: np.ndarray,
+           window: Window) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per corner: (allowed R, R the segments allow, R the deviation allows, in m; whether
+    the limiting side is the incoming one).
 
     Each segment is first shared by the fillets at its ends at a common R; then, smallest R
     first, each corner takes what its neighbours leave of its two segments (a tiny turn next
@@ -322,9 +335,10 @@ def _radii(corners, ends, max_deviation, vx, vy, window):
     return r[1:-1], fit, dev, room[:, 0] <= room[:, 1]
 
 
-def smooth_polyline(x, y, min_radius: float, max_deviation: float,
+def smooth_polyline(x: ArrayLike, y: ArrayLike, min_radius: float, max_deviation: float,
                     where: str = "route", first_pose: int = 0) -> SmoothedRoute:
-    """Fillet every corner of the polyline (m); see the module docstring.
+    """Fillet every corner of the polyline (m) with radii of at least min_radius (m), the
+    path within max_deviation (m) of it; see the module docstring.
 
     first_pose: the input pose index of the first point, for messages (after a cut).
     Where a corner does not fit, the simplification is retried with the coarser tolerances
@@ -335,18 +349,19 @@ def smooth_polyline(x, y, min_radius: float, max_deviation: float,
     x, y, pose = clean_points(x, y, where)
     keep = simplify_polyline(x, y, SIMPLIFY_SHARE * max_deviation)
     check_reversals(x[keep], y[keep], pose[keep], where, first_pose)
-    first_error = None
+    errors: list[InputError] = []
     for share in (SIMPLIFY_SHARE,) + SIMPLIFY_RETRY:
         try:
             return _smooth_simplified(x, y, pose, share * max_deviation, min_radius,
                                       max_deviation, where, first_pose)
         except InputError as exc:
-            first_error = first_error or exc
-    raise first_error
+            errors.append(exc)
+    raise errors[0]
 
 
-def _smooth_simplified(x, y, pose, tolerance, min_radius, max_deviation, where,
-                       first_pose) -> SmoothedRoute:
+def _smooth_simplified(x: np.ndarray, y: np.ndarray, pose: np.ndarray, tolerance: float,
+                       min_radius: float, max_deviation: float, where: str,
+                       first_pose: int) -> SmoothedRoute:
     """smooth_polyline on the polyline simplified within `tolerance` (m)."""
     keep = simplify_polyline(x, y, tolerance)
     vx, vy = x[keep], y[keep]
@@ -400,7 +415,8 @@ def _smooth_simplified(x, y, pose, tolerance, min_radius, max_deviation, where,
     return route
 
 
-def _corners(pts, max_deviation, vx, vy, window) -> list[Corner]:
+def _corners(pts: np.ndarray, max_deviation: float, vx: np.ndarray, vy: np.ndarray,
+             window: Window) -> list[Corner]:
     """The corners of the simplified polyline, merged across short segments where that
     gives a larger radius (chord chains, clusters of junction nodes)."""
     seg = np.diff(pts, axis=0)
@@ -435,14 +451,19 @@ def _corners(pts, max_deviation, vx, vy, window) -> list[Corner]:
     return corners
 
 
-def _assemble(pts, corners, radii, distance, poses) -> SmoothedRoute:
+def _assemble(pts: np.ndarray, corners: list[Corner], radii: np.ndarray,
+              distance: PolylineDistance, poses: np.ndarray) -> SmoothedRoute:
     """Straights and fillets in order, resampled about every SAMPLE_STEP in arc length and at
     every curvature break; `distance` to the original polyline measures the deviation,
     poses are the input pose index of each vertex of pts."""
-    pieces, spans, clothoids = [], [], []
+    pieces: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []  # x, y, k, h
+    spans: list[tuple[float, float, float]] = []  # (s start, s end in m, turn in rad)
+    clothoids: list[float] = []  # m, length of each fillet's clothoids
     current, s_at = pts[0], 0.0
 
-    def straight(a, b, direction):  # heading from the line's direction, never from b - a
+    def straight(a: np.ndarray, b: np.ndarray, direction: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        # heading from the line's direction, never from b - a
         n = max(int(np.ceil(np.linalg.norm(b - a) / SAMPLE_STEP)), 1)
         line = np.linspace(a, b, n + 1)
         return (line[:, 0], line[:, 1], np.zeros(n + 1),

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 from ..errors import InputError
 
@@ -22,9 +23,11 @@ HOLD_STOP_SPEED = 0.05  # m/s: braking for a hold, below this speed the brakes h
 RESUME_TOLERANCE = 0.2  # m/s: after a hold, back on the plan within this of its speed
 
 
-def _finite(name: str, value, lo: float | None = None, unit: str = "") -> float:
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-    if not ok or (lo is not None and value < lo):
+def _finite(name: str, value: object, lo: float | None = None, unit: str = "") -> float:
+    """value as a float, or an InputError naming it unless it is a finite number (not a
+    bool) of at least lo."""
+    if (not isinstance(value, (int, float)) or isinstance(value, bool)
+            or not math.isfinite(value) or (lo is not None and value < lo)):
         bound = "" if lo is None else f" >= {lo:g}"
         raise InputError(f"{name} = {value!r} must be a finite number{bound} {unit}".rstrip())
     return float(value)
@@ -47,7 +50,7 @@ class Disturbances:
     derate_factor: float = 1.0
     resistive_force: float = 0.0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if self.hold_s is not None:
             _finite("hold_s", self.hold_s, 0.0, "m")
         _finite("hold_duration", self.hold_duration, 0.0, "s")
@@ -70,13 +73,17 @@ def stop_speed(distance: float) -> float:
     return math.sqrt(2.0 * HOLD_DECELERATION * distance) if distance > 0 else 0.0
 
 
+HoldPhase = Literal["pending", "held", "resuming", "released"]
+
+
 class Hold:
     """One hold's progress: pending (driving or braking towards S), held (at rest on the
     brakes), resuming (the plan waits for the aircraft to reach its speed), released."""
 
     def __init__(self, s_stop: float, duration: float):
+        """s_stop: route s (m) to stop at; duration: s at rest there."""
         self.s_stop, self.duration = s_stop, duration
-        self.phase = "pending"
+        self.phase: HoldPhase = "pending"
         self.braking = False  # the stopping profile commands the aircraft this step
         self.started: float | None = None  # run time it came to rest (s)
         self.released: float | None = None  # run time it went on (s)

@@ -9,12 +9,14 @@ from __future__ import annotations
 
 import math
 from bisect import bisect_right
-from dataclasses import dataclass, replace
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..params import Params
-from ..route.geometry import ProfilePath, SmoothPath
+from ..route.geometry import ProfilePath, RoutePath
 from .disturbances import (
     BRAKE_DECELERATION_MAX,
     HOLD_DECELERATION,
@@ -44,14 +46,21 @@ class Reference:
     torque_l: np.ndarray
     torque_r: np.ndarray
     steering: np.ndarray
+    # the same arrays as Python lists, for at(): the times, and per time (s, v, T_l, T_r,
+    # delta); set by __post_init__
+    _times: list[float] = field(init=False, repr=False, compare=False)
+    _rows: list[list[float]] = field(init=False, repr=False, compare=False)
 
     @classmethod
-    def from_resampled(cls, out: dict) -> Reference:
+    def from_resampled(cls, out: Mapping[str, np.ndarray]) -> Reference:
+        """From setpoint arrays (plan.setpoints.resample): t, s, v, torque_left, torque_right,
+        steering_angle."""
         return cls(out["t"], out["s"], out["v"], out["torque_left"], out["torque_right"],
                    out["steering_angle"])
 
     @property
     def duration(self) -> float:
+        """The last setpoint's time in s."""
         return float(self.t[-1])
 
     def from_zero(self) -> Reference:
@@ -81,10 +90,13 @@ class Reference:
             return rows[-1][0], 0.0, 0.0, 0.0, rows[-1][4]
         i = bisect_right(times, t)
         if i == 0:
-            return tuple(rows[0])
+            s, v, torque_l, torque_r, steering = rows[0]
+            return s, v, torque_l, torque_r, steering
         t0, a, b = times[i - 1], rows[i - 1], rows[i]
         w = (t - t0) / (times[i] - t0)
-        return tuple(x + w * (y - x) for x, y in zip(a, b))
+        (s0, v0, l0, r0, d0), (s1, v1, l1, r1, d1) = a, b
+        return s0 + w * (s1 - s0), v0 + w * (v1 - v0), l0 + w * (l1 - l0), r0 + w * (r1 - r0), \
+            d0 + w * (d1 - d0)
 
 
 @dataclass(frozen=True)
@@ -99,7 +111,7 @@ class Gains:
 class PathProjector:
     """Nearest point on the smooth path, searched near the last match (routes do not jump)."""
 
-    def __init__(self, path: SmoothPath, near: tuple[float, float] | None = None):
+    def __init__(self, path: RoutePath, near: tuple[float, float] | None = None):
         """`near`: a point (m) to start the search from (the whole path is searched once)."""
         table = path.table()
         self.s, self.x, self.y, self.heading = (table[k] for k in ("s", "x", "y", "heading"))
@@ -127,7 +139,8 @@ class PathProjector:
         return min(max(float(self.s[i]) + along, 0.0), self.length), cross, float(h)
 
 
-def path_from_poses(x, y, heading, step: float = 0.5) -> ProfilePath:
+def path_from_poses(x: ArrayLike, y: ArrayLike, heading: ArrayLike,
+                    step: float = 0.5) -> ProfilePath:
     """The path through published poses (m, rad), as the planner's grid gives it.
 
     Cubic Hermite curves between consecutive poses (positions and unit tangents scaled by the
@@ -163,7 +176,7 @@ def _wrap(angle: float) -> float:
     return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
-def _end(path: SmoothPath) -> tuple[float, float]:
+def _end(path: RoutePath) -> tuple[float, float]:
     geo = path.sample(np.array([path.length]))
     return float(geo["x"][0]), float(geo["y"][0])
 
@@ -172,7 +185,7 @@ class MockAircraft:
     """The simulated aircraft following a plan: state, controller, disturbances and tracking
     statistics. `time` is the run time (s); the reference is indexed at time - ref_start."""
 
-    def __init__(self, params: Params, path: SmoothPath, reference: Reference,
+    def __init__(self, params: Params, path: RoutePath, reference: Reference,
                  rate_hz: float = 100.0, gains: Gains = Gains(),
                  disturbances: Disturbances | None = None):
         self.params, self.reference, self.gains = params, reference.from_zero(), gains
@@ -203,11 +216,11 @@ class MockAircraft:
         if (d.hold_s, d.hold_duration) != (self.disturbances.hold_s,
                                           self.disturbances.hold_duration):
             if self.hold is not None and self.hold.held:
-                self._release()
+                self._release(self.hold)
             self.hold = self._new_hold(d)
         self.disturbances, self._limits = d, None
 
-    def follow(self, path: SmoothPath, reference: Reference, t_offset: float) -> None:
+    def follow(self, path: RoutePath, reference: Reference, t_offset: float) -> None:
         """Go on along a new plan of the same route from the current state: the new path (the
         projector starts near the aircraft) and reference, indexed at `t_offset` s now
         (clipped to the reference's span). Route s, the hold and the statistics carry on."""
@@ -255,6 +268,9 @@ class MockAircraft:
                 - math.atan(g.k_y * cross / max(speed, g.v_soft)))
 
     def command(self) -> Command:
+        """The control command now: the plan's feed-forward with the tracking feedback, on
+        the brakes while held or while the plan stands, the stopping profile of a pending
+        hold."""
         g, ac, st = self.gains, self.params.aircraft, self.state
         hold = self.hold
         if hold is not None and hold.held:
@@ -301,19 +317,20 @@ class MockAircraft:
         push = force * ac.wheel_radius
         return Command(0.5 * (push + t_l - t_r), 0.5 * (push - t_l + t_r), steer)
 
-    def _release(self) -> None:
+    def _release(self, hold: Hold) -> None:
         """Off the brakes: the plan waits for the aircraft until it is back at its speed."""
-        self.hold.phase, self.hold.released = "resuming", self.time
+        hold.phase, hold.released = "resuming", self.time
         self.ref_start = self.time - self.reference.time_at(self.s)
 
-    def _update_hold(self) -> None:
-        hold = self.hold
+    def _update_hold(self, hold: Hold) -> None:
         if hold.phase == "pending" and hold.braking and \
                 math.hypot(self.state.vx, self.state.vy) < HOLD_STOP_SPEED:
             hold.phase, hold.started, hold.stopped_at = "held", self.time, self.route_s
             hold.braking = False
-        elif hold.held and self.time - hold.started >= hold.duration - 1e-9:
-            self._release()
+        elif hold.held:
+            assert hold.started is not None  # set as it came to rest, with phase "held"
+            if self.time - hold.started >= hold.duration - 1e-9:
+                self._release(hold)
 
     def step(self) -> None:
         """One control and integration step of 1/rate_hz seconds."""
@@ -324,7 +341,7 @@ class MockAircraft:
         self.max_temperature = [max(self.max_temperature[0], self.state.theta_l),
                                 max(self.max_temperature[1], self.state.theta_r)]
         if self.hold is not None:
-            self._update_hold()
+            self._update_hold(self.hold)
         busy = self.hold is not None and (self.hold.held or self.hold.braking)
         if not self.arrived and not busy:
             self.max_cross_track = max(self.max_cross_track, abs(self.cross_track))
@@ -341,6 +358,7 @@ class MockAircraft:
             self.step()
 
     def summary(self) -> dict:
+        """The run so far: time, fuel, tracking errors, temperatures, plans and the hold."""
         st, hold = self.state, self.hold
         return {
             "travel_time_s": self.arrival_time if self.arrived else None,

@@ -111,7 +111,8 @@ def limit_torque(torque: float, omega: float, params: Params) -> float:
 
 
 @compiled
-def _wheel_speeds(vx: float, r: float, half_track: float, wheel_radius: float):
+def _wheel_speeds(vx: float, r: float, half_track: float,
+                  wheel_radius: float) -> tuple[float, float]:
     return (vx - half_track * r) / wheel_radius, (vx + half_track * r) / wheel_radius
 
 
