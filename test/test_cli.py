@@ -30,7 +30,7 @@ def test_plan_reference_json_contract(tmp_path, capsys):
     s = doc["summary"]  # the timings add up: their sum is the wall time, less verification
     assert 0 < s["prepare_time_s"] + s["build_time_s"] + s["solve_time_s"] <= s["wall_time_s"]
     assert s["objective_change"] <= 1e-4  # the sequential loop settled (SEQ_TOL)
-    assert set(doc["parameters"]) == {"aircraft", "motor", "apu", "planner"}
+    assert set(doc["parameters"]) == {"aircraft", "motor", "apu", "planner", "solver"}
     assert set(doc["grid"]) == {"s", "x", "y", "heading", "curvature", "curvature_rate",
                                 "speed_limit"}
     assert {"t", "v", "a", "torque_left", "torque_right", "nose_gear_force", "steering_angle",
