@@ -8,6 +8,11 @@ numpy arrays do, instead of raising.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any, TypeVar, cast
+
+F = TypeVar("F", bound=Callable[..., Any])
+
 try:
     from numba import njit
 
@@ -16,6 +21,8 @@ except ImportError:  # plain Python: the same results, slower
     HAVE_NUMBA = False
 
 
-def compiled(fn):
+def compiled(fn: F) -> F:
     """fn compiled to machine code (cached on disk) if numba is installed, else fn."""
-    return njit(cache=True, error_model="numpy")(fn) if HAVE_NUMBA else fn
+    if not HAVE_NUMBA:
+        return fn
+    return cast(F, njit(cache=True, error_model="numpy")(fn))

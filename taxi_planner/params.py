@@ -26,8 +26,9 @@ THERMAL_LIMITS = ("temperature", "none")
 SOLVERS = ("auto", "clarabel", "reach")
 
 
-def _p(default, unit, lo, hi, doc, source, *, lo_open=False, nullable=False, choices=None,
-       whole=False):
+def _p(default: Any, unit: str, lo: float | None, hi: float | None, doc: str, source: str, *,
+       lo_open: bool = False, nullable: bool = False, choices: tuple[str, ...] | None = None,
+       whole: bool = False) -> Any:
     """A parameter field with its unit, range [lo, hi] (lo open if lo_open) and source;
     whole: a count, which must be a whole number (held as a float, as YAML and ROS give it)."""
     meta = dict(unit=unit, lo=lo, hi=hi, lo_open=lo_open, doc=doc, source=source,
@@ -261,7 +262,7 @@ class Params:
         """Nested plain dict, exactly as in the YAML."""
         return {name: dataclasses.asdict(getattr(self, name)) for name in SECTIONS}
 
-    def replace(self, section: str, **values) -> Params:
+    def replace(self, section: str, **values: Any) -> Params:
         """A copy with some values of one section replaced and validated."""
         new = dataclasses.replace(getattr(self, section), **values)
         for key, value in values.items():

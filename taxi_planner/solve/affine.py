@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
+from numpy.typing import ArrayLike
 
 
 @dataclass(frozen=True)
@@ -34,7 +35,7 @@ class Affine:
         return Affine(k, offset + k, np.ones(size), np.zeros(size))
 
     @staticmethod
-    def constant(value) -> Affine:
+    def constant(value: ArrayLike) -> Affine:
         empty = np.zeros(0, dtype=int)
         return Affine(empty, empty, np.zeros(0), np.array(value, dtype=float).ravel())
 
@@ -42,12 +43,12 @@ class Affine:
     def rows(self) -> int:
         return self.const.size
 
-    def _lift(self, other) -> Affine:
+    def _lift(self, other: Affine | ArrayLike) -> Affine:
         if isinstance(other, Affine):
             return other
         return Affine.constant(np.broadcast_to(np.asarray(other, dtype=float), self.const.shape))
 
-    def __add__(self, other) -> Affine:
+    def __add__(self, other: Affine | ArrayLike) -> Affine:
         other = self._lift(other)
         return Affine(np.concatenate([self.row, other.row]),
                       np.concatenate([self.col, other.col]),
@@ -58,13 +59,13 @@ class Affine:
     def __neg__(self) -> Affine:
         return Affine(self.row, self.col, -self.val, -self.const)
 
-    def __sub__(self, other) -> Affine:
+    def __sub__(self, other: Affine | ArrayLike) -> Affine:
         return self + (-self._lift(other))
 
-    def __rsub__(self, other) -> Affine:
+    def __rsub__(self, other: Affine | ArrayLike) -> Affine:
         return self._lift(other) + (-self)
 
-    def __mul__(self, weight) -> Affine:
+    def __mul__(self, weight: ArrayLike) -> Affine:
         """Elementwise: a scalar, or one weight per row."""
         w = np.asarray(weight, dtype=float)
         if w.ndim == 0:
@@ -74,10 +75,10 @@ class Affine:
 
     __rmul__ = __mul__
 
-    def __truediv__(self, weight) -> Affine:
+    def __truediv__(self, weight: ArrayLike) -> Affine:
         return self * (1.0 / np.asarray(weight, dtype=float))
 
-    def __getitem__(self, index) -> Affine:
+    def __getitem__(self, index: slice | ArrayLike) -> Affine:
         """Rows by a slice or by an index array (entries may repeat)."""
         if isinstance(index, slice):
             start, stop, step = index.indices(self.rows)
@@ -91,7 +92,7 @@ class Affine:
                              shape=(index.size, self.rows))
         return pick @ self
 
-    def __rmatmul__(self, matrix) -> Affine:
+    def __rmatmul__(self, matrix: sp.spmatrix | sp.sparray | np.ndarray) -> Affine:
         """matrix @ self: rows mapped by a (sparse or dense) matrix."""
         matrix = sp.csr_matrix(matrix)
         product = (matrix @ self.matrix(int(self.col.max(initial=-1)) + 1)).tocoo()
@@ -101,7 +102,7 @@ class Affine:
         """Consecutive differences, rows i+1 - i."""
         return self[1:] - self[:-1]
 
-    def dot(self, weights) -> Affine:
+    def dot(self, weights: ArrayLike) -> Affine:
         """The weighted sum of the rows, one row."""
         w = np.asarray(weights, dtype=float)
         return Affine(np.zeros_like(self.row), self.col, self.val * w[self.row],

@@ -10,6 +10,7 @@ from __future__ import annotations
 import threading
 import weakref
 from functools import partial
+from typing import Any
 
 import clarabel
 import numpy as np
@@ -83,7 +84,7 @@ class _Reuse:
         return (A.shape, problem.n_nonneg, tuple(problem.soc_dims), A.indptr.tobytes(),
                 A.indices.tobytes(), solver)
 
-    def take(self, owner, key: tuple):
+    def take(self, owner: object, key: tuple) -> Any:
         """The kept solver if it is owner's and has this pattern, else None."""
         with self._lock:
             if (self._owner is not None and self._owner() is owner and self._key == key
@@ -91,7 +92,7 @@ class _Reuse:
                 return self._solver
         return None
 
-    def keep(self, owner, key: tuple, solver) -> None:
+    def keep(self, owner: object, key: tuple, solver: Any) -> None:
         with self._lock:
             self._owner, self._key, self._solver = weakref.ref(owner, self._forget), key, solver
 

@@ -25,7 +25,7 @@ from ..model.vehicle import (
 from ..params import Params
 from ..route.geometry import Grid
 from .backends import solve
-from .problem import BETA_MAX, Request
+from .problem import BETA_MAX, Request, Solution
 
 N_SPEEDS = 200
 NO_SLACK = 1e-6  # elastic slack (units of the bounds) that counts as none
@@ -40,7 +40,8 @@ def power_cap(b: np.ndarray, kappa: np.ndarray, params: Params) -> np.ndarray:
     return power_torque_limit(b, kappa[:, None], ac, mo)  # eq. (12)
 
 
-def steady_violations(kappa: np.ndarray, effort: EffortMap, params: Params, b: np.ndarray):
+def steady_violations(kappa: np.ndarray, effort: EffortMap, params: Params,
+                      b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Normalised violations (>0 is violated) for torque, power line, nose force.
 
     b has shape (n_intervals, n_speeds); returns an array (3, n_intervals, n_speeds) and the
@@ -123,7 +124,7 @@ def diagnose_solver_error(grid: Grid, effort: EffortMap, params: Params) -> str 
 
 
 def _relaxed_solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float,
-                   heat_limit: float | None):
+                   heat_limit: float | None) -> Solution:
     """One solve at the given weight and heat budget; a free-sideslip map elastic and with
     beta only within |beta| <= BETA_MAX (a relaxation of the sequential solve)."""
     if effort.D_beta is None:
@@ -134,7 +135,8 @@ def _relaxed_solve(grid: Grid, effort: EffortMap, params: Params, epsilon: float
                          beta_trust=BETA_MAX))
 
 
-def _without_heat_limit(grid: Grid, effort: EffortMap, params: Params, sol=None):
+def _without_heat_limit(grid: Grid, effort: EffortMap, params: Params,
+                        sol: Solution | None = None) -> Solution | None:
     """The heat-free solution if dropping the heat budget makes the problem solvable, else None.
 
     A free-sideslip map is solved elastic, as the sequential solve does (effort bounds soft:
@@ -148,21 +150,23 @@ def _without_heat_limit(grid: Grid, effort: EffortMap, params: Params, sol=None)
     tangent = np.maximum(sol.b, 1e-6) if pl.power_model == "exact" else None
     free = solve(Request(grid=grid, effort=effort, params=params, epsilon=pl.epsilon,
                          heat_limit=None, tangent_at=tangent, elastic=1.0, beta_hat=sol.beta))
-    return free if free.status == "optimal" and free.slack.max() <= NO_SLACK else None
+    if free.status == "optimal" and free.slack is not None and free.slack.max() <= NO_SLACK:
+        return free
+    return None
 
 
-def _heat_budget(grid: Grid, heat_limit: float, free) -> str:
+def _heat_budget(grid: Grid, heat_limit: float, free: Solution) -> str:
     return (f"infeasible: the route cannot be driven within planner.heat_limit = "
             f"{heat_limit:.4g} N^2 m^2 s per motor (without the limit the solve uses "
             f"{_plan_heat(grid, free):.4g})")
 
 
-def _plan_heat(grid: Grid, sol) -> float:
+def _plan_heat(grid: Grid, sol: Solution) -> float:
     dt = interval_times(grid.s, np.sqrt(np.maximum(sol.b, 0)))
     return max(heat_integral(sol.torque_l, dt), heat_integral(sol.torque_r, dt))
 
 
-def diagnose_slack(grid: Grid, effort: EffortMap, params: Params, sol) -> str:
+def diagnose_slack(grid: Grid, effort: EffortMap, params: Params, sol: Solution) -> str:
     """Where an elastic (sideslip) plan still needed to exceed a bound, and which; or the
     heat budget, where the same linearisation solves within every bound without it."""
     mo, ac, pl = params.motor, params.aircraft, params.planner
@@ -170,6 +174,8 @@ def diagnose_slack(grid: Grid, effort: EffortMap, params: Params, sol) -> str:
         free = _without_heat_limit(grid, effort, params, sol)
         if free is not None:
             return _heat_budget(grid, pl.heat_limit, free)
+    if sol.slack is None:
+        raise ValueError("diagnose_slack: the solve was not elastic (no slack)")
     i = int(np.argmax(sol.slack))
     place = _place(grid, i)
     v = np.sqrt(max(0.5 * (sol.b[i] + sol.b[i + 1]), 0.0))
@@ -198,11 +204,12 @@ def _node_place(grid: Grid, i: int) -> str:
     return _place_at(grid.s[i], grid.curvature[i])
 
 
-def diagnose_limits(grid: Grid, params: Params, sol, slip: Sideslip) -> str:
+def diagnose_limits(grid: Grid, params: Params, sol: Solution, slip: Sideslip) -> str:
     """Where the closest plan (the elastic optimum) still breaks a flyability limit: the
     motor temperature (13), the steering angle or rate, or the jerk; and by how much."""
     ac, mo, pl = params.aircraft, params.motor, params.planner
-    name, arr = max(sol.limit_slack.items(), key=lambda kv: float(kv[1].max(initial=0.0)))
+    name, arr = max((sol.limit_slack or {}).items(),
+                    key=lambda kv: float(kv[1].max(initial=0.0)))
     v = np.sqrt(np.maximum(sol.b, 0.0))
     dt = interval_times(grid.s, v)
     if name == "temperature":
@@ -226,12 +233,12 @@ def diagnose_limits(grid: Grid, params: Params, sol, slip: Sideslip) -> str:
     if name == "steering_angle":
         return (f"infeasible: {_place(grid, i)} needs nose-wheel steering "
                 f"{np.rad2deg(abs(delta[i])):.0f} deg > aircraft.steering_angle_max = "
-                f"{np.rad2deg(ac.steering_angle_max):.0f} deg")
+                f"{_degrees(ac.steering_angle_max):.0f} deg")
     if name == "steering_rate":
         rate = abs(step_rates(delta, dt)[i])
         return (f"infeasible: {_node_place(grid, i + 1)} needs steering rate "
                 f"{np.rad2deg(rate):.0f} deg/s > aircraft.steering_rate_max = "
-                f"{np.rad2deg(ac.steering_rate_max):.0f} deg/s at {v[i + 1]:.1f} m/s")
+                f"{_degrees(ac.steering_rate_max):.0f} deg/s at {v[i + 1]:.1f} m/s")
     if name == "start_jerk":
         return (f"infeasible: the start state's acceleration cannot be followed within "
                 f"planner.jerk_max = {pl.jerk_max:g} m/s^3: the closest plan starts at "
@@ -241,12 +248,20 @@ def diagnose_limits(grid: Grid, params: Params, sol, slip: Sideslip) -> str:
             f"planner.jerk_max = {pl.jerk_max:g} m/s^3")
 
 
+def _degrees(angle: float | None) -> float:
+    """An angle bound in degrees (nan for none)."""
+    return float(np.rad2deg(angle)) if angle is not None else float("nan")
+
+
 def diagnose_deadline(grid: Grid, earliest: np.ndarray) -> str:
     """The first deadline that cannot be met, with the earliest possible arrival there
     (s after the start, per node: the time-optimal plan's arrival times)."""
+    due = grid.deadline
+    if due is None:
+        raise ValueError("diagnose_deadline: the grid has no deadlines")
     nodes = grid.deadline_nodes
-    late = earliest[nodes] - grid.deadline[nodes]
+    late = earliest[nodes] - due[nodes]
     k = int(nodes[np.argmax(late)])
-    return (f"infeasible: arrive_by {grid.deadline[k]:.1f} s at s = {grid.s[k]:,.1f} m cannot "
+    return (f"infeasible: arrive_by {due[k]:.1f} s at s = {grid.s[k]:,.1f} m cannot "
             f"be met: the earliest possible arrival there is {earliest[k]:.1f} s "
             f"(time-optimal plan)")

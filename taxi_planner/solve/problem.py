@@ -19,6 +19,7 @@ from ..model.vehicle import EffortMap, wheel_speed_factors
 from ..params import Params
 from ..route.geometry import Grid
 from ..route.schedule import rest_nodes
+from .affine import Affine
 
 # The solver's tolerances and limits are parameters (params.Solver, the `solver` section).
 SMOOTHING = 1e-5  # weight of the total variation of a (s^2/m) in the scaled objective
@@ -156,7 +157,7 @@ def failed(*, status: str, n: int, solve_time: float, setup_time: float) -> Solu
 
 
 def power_tangent(b_hat: np.ndarray, wheel_factor: np.ndarray, params: Params,
-                  stops: np.ndarray | None = None):
+                  stops: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Tangent of the exact power limit (12) near b_hat, as a line in b: T <= c0 - k b, per
     node; returns (c0, k), in N m and N m s^2/m^2.
 
@@ -179,7 +180,8 @@ def power_tangent(b_hat: np.ndarray, wheel_factor: np.ndarray, params: Params,
     return c0, k
 
 
-def power_caps(grid: Grid, params: Params, tangent_at: np.ndarray | None):
+def power_caps(grid: Grid, params: Params, tangent_at: np.ndarray | None
+               ) -> list[tuple[np.ndarray, np.ndarray]]:
     """The power limit's cap on |T| per wheel (left, right) as lines in b, c0 - k b per
     node: (c0, k) in N m and N m s^2/m^2. The power line (28), T_max - k_P (b - b_P), where
     tangent_at is None; else the tangents of (12) at tangent_at (power_tangent, with T_max
@@ -198,6 +200,8 @@ def deadline_rows(grid: Grid, v_ref: float) -> tuple[sp.csr_matrix, np.ndarray]:
     """The deadlines as rows L d <= r on the inverse interval speeds d (eq. 30's epigraph):
     per deadline node k, (time to k + the dwell of the stops before k) / T_k <= 1, with the
     time to k = 2 / v_ref * sum of ds_i d_i over the intervals before k."""
+    if grid.deadline is None:
+        raise ValueError("deadline_rows: the grid has no deadlines")
     nodes = grid.deadline_nodes
     due = grid.deadline[nodes]
     before = np.arange(grid.n_points - 1)[None, :] < nodes[:, None]
@@ -205,13 +209,13 @@ def deadline_rows(grid: Grid, v_ref: float) -> tuple[sp.csr_matrix, np.ndarray]:
     return rows, 1.0 - grid.waited()[nodes] / due
 
 
-def idle_time_to_slot(grid: Grid, travel_time, late_last):
+def idle_time_to_slot(grid: Grid, travel_time: Affine, late_last: Affine) -> Affine:
     """The APU's running time in s that eq. (32) charges idle fuel for. With a deadline at
     the end (a take-off slot) the APU runs until the slot whether the aircraft waits at the
     holding point or not: max(T, T_end), which is T_end (1 + late) at the optimum, late being
     the end row's deadline slack (minimised, and >= T / T_end - 1 by deadline_rows). Without
     one, the travel time T. The travel time and the slack are Affine expressions
     (solve.affine)."""
-    if grid.deadline_nodes[-1] != grid.n_points - 1:
+    if grid.deadline is None or grid.deadline_nodes[-1] != grid.n_points - 1:
         return travel_time
     return (late_last + 1.0) * float(grid.deadline[-1])

@@ -118,7 +118,8 @@ def why_unsupported(request: Request) -> str | None:
 
 
 @compiled
-def _passes(cy, cx, g, lo, hi, tol):
+def _passes(cy: np.ndarray, cx: np.ndarray, g: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+            tol: float) -> tuple[np.ndarray, int]:
     """TOPP-RA's backward and forward passes on x = b / b_ref (module docstring).
 
     lo, hi (n,): the bounds of each node; cy, cx, g (n - 1, r): the rows. Returns (x, k):

@@ -19,9 +19,18 @@ def effort(effort_map: EffortMap, v: Variables, col: int, b_at: Affine | None = 
     out = effort_map.A[:, col] * v.a + effort_map.B[:, col] * b_at + effort_map.C[:, col]
     if v.sideslip is not None:
         slip = v.sideslip
-        out = (out + effort_map.D_beta[:, col] * slip.mid + effort_map.D_dbeta[:, col] * slip.rate
-               + effort_map.D_ddbeta[:, col] * slip.second)
+        d_beta, d_dbeta, d_ddbeta = sideslip_coefficients(effort_map)
+        out = (out + d_beta[:, col] * slip.mid + d_dbeta[:, col] * slip.rate
+               + d_ddbeta[:, col] * slip.second)
     return out
+
+
+def sideslip_coefficients(effort_map: EffortMap) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The effort map's slopes in beta, beta' and beta'' (a free sideslip's)."""
+    d_beta, d_dbeta, d_ddbeta = effort_map.D_beta, effort_map.D_dbeta, effort_map.D_ddbeta
+    if d_beta is None or d_dbeta is None or d_ddbeta is None:
+        raise ValueError("a free sideslip's effort map needs D_beta, D_dbeta and D_ddbeta")
+    return d_beta, d_dbeta, d_ddbeta
 
 
 def effort_rows(request: Request, v: Variables, scale: Scales) -> EffortRows:
@@ -55,5 +64,7 @@ def add(f: Formulation) -> None:
     if v.sideslip is not None:
         # |beta| <= BETA_MAX and |beta - beta_hat| <= beta_trust, as one interval
         beta, beta_hat, trust = v.sideslip.beta, f.request.beta_hat, f.request.beta_trust
+        if beta_hat is None:
+            raise ValueError("a free sideslip needs its linearisation point beta_hat")
         cones.nonneg(beta - np.maximum(beta_hat - trust, -BETA_MAX),
                      np.minimum(beta_hat + trust, BETA_MAX) - beta)

@@ -17,11 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from ...route.operators import (
-    interval_derivative_matrix,
-    interval_second_derivative_matrix,
-    midpoints,
-)
+from ...route.operators import interval_derivative_matrix, interval_second_derivative_matrix
 from ..affine import Affine
 from ..cones import ConeBuilder
 from ..problem import LimitRows, Request
@@ -108,6 +104,11 @@ class Formulation:
         return self.slacks[name]
 
 
+def midpoints(x: Affine) -> Affine:
+    """The mean of each interval's end values (as route.operators.midpoints)."""
+    return 0.5 * (x[:-1] + x[1:])
+
+
 def scales(request: Request) -> Scales:
     """The request's scales (Scales)."""
     v_ref = float(np.max(request.grid.speed_limit))
@@ -142,13 +143,15 @@ def variables(request: Request, cones: ConeBuilder, scale: Scales) -> Variables:
     stops = grid.stops
     zeros = stops if stops.size else None
     ends = pl.start_speed**2 / b_ref, pl.end_speed**2 / b_ref
-    bt = pinned(cones.variable("b", n - 2 - stops.size), n, *ends, zeros)
+    bt = pinned(cones.variable("b", n - 2 - stops.size), n, ends[0], ends[1], zeros)
     free = request.effort.D_beta is not None
     beta = cones.variable("beta", n) if free else None  # at the nodes
     # c <= sqrt(b) / v_ref, tight at the optimum (the time needs it): sqrt(b) at the fixed ends
     # and 0 at the stops (a node at rest has c = 0 exactly, not to the cone's tolerance, which
     # would show in its intervals' times)
-    c = pinned(cones.variable("c", n - 2 - stops.size), n, *np.sqrt(ends), zeros)
+    root = np.sqrt(ends)
+    c = pinned(cones.variable("c", n - 2 - stops.size), n, float(root[0]), float(root[1]),
+               zeros)
     d = cones.variable("d", m)  # d >= v_ref / (sqrt b_i + sqrt b_i+1)
     sigma = cones.variable("sigma", m, nonneg=True) if request.elastic is not None else 0.0
     b = b_ref * bt
