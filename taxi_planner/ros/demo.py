@@ -78,15 +78,7 @@ def run_demo(route: str = "reference", epsilon: float | None = None,
     online = d != Disturbances() or arrive_by is not None or not replan
     if time_scale is None:
         time_scale = ONLINE if online else FAST
-    overrides = []
-    if epsilon is not None:
-        overrides.append(Parameter("planner.epsilon", value=float(epsilon)))
-    if heat_limit is not None:
-        overrides.append(Parameter("planner.heat_limit", value=float(heat_limit)))
-    if online:
-        overrides.append(Parameter("use_sim_time", value=True))
-    if not replan:
-        overrides.append(Parameter("replan_period", value=0.0))
+    overrides = _planner_overrides(epsilon, heat_limit, online, replan)
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx, domain_id=150 + os.getpid() % 80)
     nodes, executor = [], SingleThreadedExecutor(context=ctx)
@@ -100,8 +92,6 @@ def run_demo(route: str = "reference", epsilon: float | None = None,
         nodes.append(publisher)
         planner = PlannerNode(context=ctx, parameter_overrides=overrides)
         nodes.append(planner)
-        torque_max = planner.get_parameter("motor.torque_max").value
-        derated = d.derate_time is None
         probe = rclpy.create_node("taxi_demo", context=ctx)
         nodes.append(probe)
         got: dict = {}
@@ -124,76 +114,106 @@ def run_demo(route: str = "reference", epsilon: float | None = None,
                                   lambda m: got.__setitem__("track", m), LATCHED)
         for node in nodes:
             executor.add_node(node)
-        route_xy = publisher.route
-        length = float(np.sum(np.hypot(np.diff(route_xy.x), np.diff(route_xy.y))))
-        end, last_print = time.monotonic() + timeout, 0.0
-        while True:
-            executor.spin_once(timeout_sec=0.05)
-            plan = got.get("plan")
-            if plan is not None and plan.status[0].level == DiagnosticStatus.ERROR and not \
-                    plan.status[0].message.startswith("replan failed"):  # else the plan stays
-                reason = plan.status[0].message
-                raise (InfeasibleError if reason.startswith("infeasible") else InputError)(reason)
-            track = got.get("track")
-            if track is not None and _values(track).get("arrived") == "True":
-                break
-            if not derated and track is not None and _num(_values(track).get(
-                    "torque_limit_nm")) not in (None, torque_max):
-                # the integrator tells the planner (which replans on a parameter change)
-                planner.set_parameters([Parameter("motor.torque_max",
-                                                  value=d.derate_factor * torque_max)])
-                derated = True
-            if time.monotonic() > end:
-                raise TimeoutError(f"the closed loop did not finish within {timeout:.0f} s")
-            if progress and track is not None and "sim_time_s" in _values(track) \
-                    and time.monotonic() - last_print > 0.5:
-                v = _values(track)
-                print(f"\r{v['state']:>7}: t = {float(v['sim_time_s']):6.1f} s, "
-                      f"s = {float(v['along_track_s_m']):6.0f} / {length:.0f} m, "
-                      f"cross-track {float(v['cross_track_error_m']):+.2f} m", end="",
-                      file=progress, flush=True)
-                last_print = time.monotonic()
-        if progress:
-            print(file=progress)
-        planned, executed = _values(got["plan"]), _values(got["track"])
-        arrival = (_stamp_ns(executed["run_started_stamp"]) - to_nanoseconds(
-            publisher.message.header.stamp)) * 1e-9 + _num(executed["travel_time_s"])
-        route_ns = to_nanoseconds(publisher.message.header.stamp)
-        return {
-            "replans": [{"reason": r["reason"], "start_s_m": _num(r["start_s_m"]),
-                         "speed_jump_mps": _num(r["speed_jump_mps"]),
-                         "start_speed_from": r["start_speed_from"],
-                         "latency_ms": _num(r["latency_ms"]),
-                         "solve_time_ms": _num(r["solve_time_ms"]),
-                         "deadline": r.get("deadline")} for r in replans],
-            "plans": [{"start_s": (p["stamp_ns"] - route_ns) * 1e-9,
-                       "peak_torque_nm": p["peak_torque_nm"]} for p in plans],
-            "planned": {"travel_time_s": _num(planned["travel_time_s"]),
-                        "fuel_kg": _num(planned["fuel_kg"])},
-            "deadline_s": arrive_by,
-            "replanning": replan,
-            "disturbances": dict(vars(d)),
-            "executed": {
-                "travel_time_s": _num(executed["travel_time_s"]),
-                "arrival_s": arrival,
-                "arrival_vs_deadline_s": None if arrive_by is None else arrival - arrive_by,
-                "plans": int(executed["plans"]),
-                "fuel_kg": _num(executed["fuel_kg"]),
-                "fuel_drive_kg": _num(executed["fuel_drive_kg"]),
-                "hold_started_s": _num(executed["hold_started_s"]),
-                "hold_released_s": _num(executed["hold_released_s"]),
-                "hold_stopped_at_m": _num(executed["hold_stopped_at_m"]),
-                "final_position_error_m": _num(executed["final_position_error_m"]),
-                "max_cross_track_error_m": _num(executed["max_cross_track_error_m"]),
-                "max_motor_temperature_c": {
-                    "left": _num(executed["max_temperature_left_c"]),
-                    "right": _num(executed["max_temperature_right_c"])}},
-        }
+        _spin_to_arrival(executor, got, planner, d, publisher.route, timeout, progress)
+        return _summary(got, replans, plans, publisher.message, arrive_by, replan, d)
     finally:
         executor.shutdown()
         for node in nodes:
             node.destroy_node()
         rclpy.shutdown(context=ctx)
+
+
+def _planner_overrides(epsilon: float | None, heat_limit: float | None, online: bool,
+                       replan: bool) -> list[Parameter]:
+    """The planner's parameters for the demo: epsilon, heat_limit (N^2 m^2 s), use_sim_time when
+    online, replan_period 0 (s) without replanning."""
+    overrides = []
+    if epsilon is not None:
+        overrides.append(Parameter("planner.epsilon", value=float(epsilon)))
+    if heat_limit is not None:
+        overrides.append(Parameter("planner.heat_limit", value=float(heat_limit)))
+    if online:
+        overrides.append(Parameter("use_sim_time", value=True))
+    if not replan:
+        overrides.append(Parameter("replan_period", value=0.0))
+    return overrides
+
+
+def _spin_to_arrival(executor, got: dict, planner: PlannerNode, d: Disturbances, route,
+                     timeout: float, progress) -> None:
+    """Spin until the mock aircraft reports arrival; raise on a planner error or after
+    `timeout` wall seconds. A derating is passed on to the planner (motor.torque_max, N m)."""
+    torque_max = planner.get_parameter("motor.torque_max").value
+    derated = d.derate_time is None
+    length = float(np.sum(np.hypot(np.diff(route.x), np.diff(route.y))))
+    end, last_print = time.monotonic() + timeout, 0.0
+    while True:
+        executor.spin_once(timeout_sec=0.05)
+        plan = got.get("plan")
+        if plan is not None and plan.status[0].level == DiagnosticStatus.ERROR and not \
+                plan.status[0].message.startswith("replan failed"):  # else the plan stays
+            reason = plan.status[0].message
+            raise (InfeasibleError if reason.startswith("infeasible") else InputError)(reason)
+        track = got.get("track")
+        if track is not None and _values(track).get("arrived") == "True":
+            break
+        if not derated and track is not None and _num(_values(track).get(
+                "torque_limit_nm")) not in (None, torque_max):
+            # the integrator tells the planner (which replans on a parameter change)
+            planner.set_parameters([Parameter("motor.torque_max",
+                                              value=d.derate_factor * torque_max)])
+            derated = True
+        if time.monotonic() > end:
+            raise TimeoutError(f"the closed loop did not finish within {timeout:.0f} s")
+        if progress and track is not None and "sim_time_s" in _values(track) \
+                and time.monotonic() - last_print > 0.5:
+            v = _values(track)
+            print(f"\r{v['state']:>7}: t = {float(v['sim_time_s']):6.1f} s, "
+                  f"s = {float(v['along_track_s_m']):6.0f} / {length:.0f} m, "
+                  f"cross-track {float(v['cross_track_error_m']):+.2f} m", end="",
+                  file=progress, flush=True)
+            last_print = time.monotonic()
+    if progress:
+        print(file=progress)
+
+
+def _summary(got: dict, replans: list[dict], plans: list[dict], route_msg, arrive_by,
+             replan: bool, d: Disturbances) -> dict:
+    """The run's summary from the last plan_status and tracking_status (s, kg, m, degC)."""
+    planned, executed = _values(got["plan"]), _values(got["track"])
+    route_ns = to_nanoseconds(route_msg.header.stamp)
+    arrival = (_stamp_ns(executed["run_started_stamp"]) - route_ns) * 1e-9 + _num(
+        executed["travel_time_s"])
+    return {
+        "replans": [{"reason": r["reason"], "start_s_m": _num(r["start_s_m"]),
+                     "speed_jump_mps": _num(r["speed_jump_mps"]),
+                     "start_speed_from": r["start_speed_from"],
+                     "latency_ms": _num(r["latency_ms"]),
+                     "solve_time_ms": _num(r["solve_time_ms"]),
+                     "deadline": r.get("deadline")} for r in replans],
+        "plans": [{"start_s": (p["stamp_ns"] - route_ns) * 1e-9,
+                   "peak_torque_nm": p["peak_torque_nm"]} for p in plans],
+        "planned": {"travel_time_s": _num(planned["travel_time_s"]),
+                    "fuel_kg": _num(planned["fuel_kg"])},
+        "deadline_s": arrive_by,
+        "replanning": replan,
+        "disturbances": dict(vars(d)),
+        "executed": {
+            "travel_time_s": _num(executed["travel_time_s"]),
+            "arrival_s": arrival,
+            "arrival_vs_deadline_s": None if arrive_by is None else arrival - arrive_by,
+            "plans": int(executed["plans"]),
+            "fuel_kg": _num(executed["fuel_kg"]),
+            "fuel_drive_kg": _num(executed["fuel_drive_kg"]),
+            "hold_started_s": _num(executed["hold_started_s"]),
+            "hold_released_s": _num(executed["hold_released_s"]),
+            "hold_stopped_at_m": _num(executed["hold_stopped_at_m"]),
+            "final_position_error_m": _num(executed["final_position_error_m"]),
+            "max_cross_track_error_m": _num(executed["max_cross_track_error_m"]),
+            "max_motor_temperature_c": {
+                "left": _num(executed["max_temperature_left_c"]),
+                "right": _num(executed["max_temperature_right_c"])}},
+    }
 
 
 def _print_summary(result: dict, out) -> None:
