@@ -300,9 +300,9 @@ def quiet(env, seconds=1.5) -> None:
 
 def serving(planner, active: bool) -> None:
     """The lifecycle publishers enabled and the timers running exactly while active."""
-    assert planner._pubs and all(isinstance(p, LifecyclePublisher)
-                                 for p in planner._pubs.values())
-    assert all(p.is_activated == active for p in planner._pubs.values())
+    pubs = planner._out.publishers
+    assert pubs and all(isinstance(p, LifecyclePublisher) for p in pubs.values())
+    assert all(p.is_activated == active for p in pubs.values())
     assert planner._periodic and all(t.is_canceled() != active for t in planner._periodic)
     assert (planner._sub is not None) == active
 
@@ -336,12 +336,12 @@ def test_lifecycle_configure_activate_deactivate():
         workers = [planner._solver._busy, planner._solver._spare]
         assert planner.trigger_deactivate() == TransitionCallbackReturn.SUCCESS
         assert planner.trigger_cleanup() == TransitionCallbackReturn.SUCCESS
-        assert planner._pubs == {} and planner._periodic == [] and planner._solver is None
+        assert planner._out is None and planner._periodic == [] and planner._solver is None
         assert all(w.wait(10) is not None for w in workers if w is not None)
         assert planner.trigger_configure() == TransitionCallbackReturn.SUCCESS  # once more
         serving(planner, active=False)
         assert planner.trigger_shutdown() == TransitionCallbackReturn.SUCCESS
-        assert planner._pubs == {} and planner._solver is None
+        assert planner._out is None and planner._solver is None
     finally:
         env.close()
 

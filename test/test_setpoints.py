@@ -10,7 +10,8 @@ from hypothesis import strategies as st
 pytest.importorskip("rclpy", reason="ROS 2 wheels (the [ros] extra) not installed")
 
 from taxi_planner.params import Params  # noqa: E402
-from taxi_planner.plan import LIMIT_TOL, plan_route, resample, setpoint_arrays  # noqa: E402
+from taxi_planner.plan import plan_route, resample, setpoint_arrays  # noqa: E402
+from taxi_planner.plan.verify import LIMIT_TOL  # noqa: E402
 from taxi_planner.ros.convert import (  # noqa: E402
     duration,
     plan_to_setpoints,

@@ -226,3 +226,15 @@ def setpoints_to_reference(msg: JointTrajectory) -> Reference:
     eff = np.array([p.effort for p in msg.points])
     return Reference(t=t, s=pos[:, 0], v=vel[:, 0], torque_l=eff[:, 1], torque_r=eff[:, 2],
                      steering=pos[:, 3])
+
+
+def deadlines_after(due_ns: np.ndarray, start_ns: int, drop_past: bool) -> np.ndarray | None:
+    """Per vertex: the deadlines due_ns (ROS time in ns, 0 = none) in s after start_ns (nan =
+    none); None without any. drop_past: a deadline already past is dropped (a replan)
+    instead of kept, negative, for the caller to reject."""
+    if not np.any(due_ns):
+        return None
+    rel = np.where(due_ns != 0, (due_ns - start_ns) / 1e9, np.nan)
+    if drop_past:
+        rel[rel <= 0] = np.nan
+    return rel

@@ -16,6 +16,7 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
 from rclpy.parameter import Parameter
 from trajectory_msgs.msg import JointTrajectory
 
@@ -81,7 +82,8 @@ def run_demo(route: str = "reference", epsilon: float | None = None,
     overrides = _planner_overrides(epsilon, heat_limit, online, replan)
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx, domain_id=150 + os.getpid() % 80)
-    nodes, executor = [], SingleThreadedExecutor(context=ctx)
+    nodes: list[Node] = []
+    executor = SingleThreadedExecutor(context=ctx)
     try:
         mock = MockAircraftNode(context=ctx, parameter_overrides=_mock_overrides(
             d, time_scale, online))

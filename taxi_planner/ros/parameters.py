@@ -93,3 +93,44 @@ def validate_changes(node: Node, changes, sections=tuple(SECTIONS)) -> SetParame
     except (InputError, ValueError, TypeError) as exc:
         return SetParametersResult(successful=False, reason=str(exc))
     return SetParametersResult(successful=True)
+
+
+@dataclasses.dataclass(frozen=True)
+class NodeParameter:
+    """One of a node's own parameters (not a core one): its default, a description with the
+    unit in brackets, the range of a number (from, to), and whether it is read only."""
+
+    default: object
+    description: str
+    limits: tuple[float, float] | None = None
+    read_only: bool = False
+
+
+def declare_node_parameters(node: Node, table: dict[str, NodeParameter]) -> None:
+    """Declares the node's own parameters of table (name -> NodeParameter)."""
+    for name, spec in table.items():
+        ranges = [] if spec.limits is None else [
+            FloatingPointRange(from_value=spec.limits[0], to_value=spec.limits[1])]
+        node.declare_parameter(name, spec.default, ParameterDescriptor(
+            description=spec.description, floating_point_range=ranges,
+            read_only=spec.read_only))
+
+
+# the planner node's own parameters (besides the core's)
+PLANNER_PARAMETERS = {
+    "output_period": NodeParameter(0.5, "setpoint time step [s]", (0.01, 10.0)),
+    "frame_id": NodeParameter("map", "frame the route must be given in (not empty)"),
+    "route_durability": NodeParameter(
+        "transient_local", "route subscription durability: transient_local (latched routes; "
+        "volatile publishers do not match) or volatile (any publisher, no late join)",
+        read_only=True),
+    "autostart": NodeParameter(True, "configure and activate at start-up", read_only=True),
+    "start_s": NodeParameter(0.0, "plan each route from this arc length [m] (at "
+                             "planner.start_speed)", (0.0, 1e6)),
+    "replan_period": NodeParameter(1.0, "how often the odometry is checked against the plan "
+                                   "[s]; 0 = never replan", (0.0, 60.0)),
+    "replan_time_tolerance": NodeParameter(2.0, "replan when the predicted arrival misses the "
+                                           "last deadline by more [s]", (0.01, 600.0)),
+    "replan_distance_tolerance": NodeParameter(5.0, "replan when the aircraft is farther "
+                                               "along-track from the plan [m]", (0.01, 1000.0)),
+}
