@@ -28,12 +28,12 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-cvxpy-pip</exec_depend>
   <exec_depend>python3-clarabel-pip</exec_depend>
 
   <test_depend>lifecycle_msgs</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
+  <test_depend>python3-cvxpy-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -20,15 +20,14 @@ setup(
     install_requires=[
         "numpy",
         "scipy",
-        "cvxpy",
         "clarabel",
         "pyyaml",
         "matplotlib",
     ],
     extras_require={
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
-        "test": ["pytest", "pytest-xdist", "hypothesis", "toppra", "casadi", "mutmut", "ruff",
-                 "import-linter", "mypy"],
+        "test": ["pytest", "pytest-xdist", "hypothesis", "toppra", "casadi", "cvxpy", "mutmut",
+                 "ruff", "import-linter", "mypy"],
         "batch": ["ray", "pyarrow"],
         "fast": ["numba"],  # compiled scalar recurrences (the sideslip design, eq. (13))
     },

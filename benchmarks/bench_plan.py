@@ -1,5 +1,5 @@
 """End-to-end planning time (route in, plan out) per setup, route size and solver back end,
-with toppra in the same run (issue 9).
+with toppra in the same run.
 
 Paper model (zero sideslip, power line (28), no flyability limits): the four Table II setups
 T, C, HT and HC on the reference route (1x), its first straight-turn-straight (about 0.3x)
@@ -11,7 +11,7 @@ a user gets) and every back end in `taxi_planner.solve.backends.BACKENDS` (or th
 reach only where it applies, setup T), medians of --repeats.
 
 Run: `make bench`, or `.venv/bin/python benchmarks/bench_plan.py [--repeats 5]
-[--default-repeats 5] [--sizes 0.3,1,3,10] [--backends clarabel,ipm] [--json out.json]`.
+[--default-repeats 5] [--sizes 0.3,1,3,10] [--backends auto,clarabel] [--json out.json]`.
 """
 
 from __future__ import annotations
@@ -159,8 +159,8 @@ def default_model(backends: list[str], repeats: int) -> list[dict]:
 
 
 def targets(paper: list[dict], default: list[dict], backends: list[str]) -> None:
-    """Issue 9's 'Done when', per back end."""
-    print("\nissue 9 targets")
+    """The planning-time targets (docs/benchmarks.md), per back end."""
+    print("\ntargets")
     for solver in backends:
         ref = [r for r in paper if r["solver"] == solver and r["size"] == 1]
         per_point = {r["size"]: r["us_per_point"] for r in paper

@@ -1,4 +1,4 @@
-"""Replanning latency (issue 10): the core's, cold against warm-started.
+"""Replanning latency: the core's, cold against warm-started.
 
 Core: the route is loaded; a fuel-optimal plan from the start of the route (default params)
 is the previous plan. At 1/4, 1/2 and 3/4 of the route the rest is replanned from the

@@ -3,7 +3,7 @@
 Each evaluation is the four solves T, C, HT, HC (paper cornering model, power line (28) as
 table2_params builds it). The residuals are the relative deviations of the four times and
 four fuels from the paper's; scipy.optimize.least_squares (trust region, bounds) fits the
-free parameters within physically plausible ranges (README, "Calibration (Table II)").
+free parameters within physically plausible ranges (docs/calibration.md).
 
     .venv/bin/python benchmarks/fit_table2.py                 # the calibration, paper grid
     .venv/bin/python benchmarks/fit_table2.py --grid coarse   # 4 m in curves: faster
@@ -33,7 +33,7 @@ from taxi_planner.route.reference import ReferenceRoute
 
 SHAPE = ReferenceRoute(straights=(846.0, 961.0, 746.0, 911.0, 796.0))  # pre-fit, Fig. 2
 PAPER = np.array([v for *_, pair in SETUPS for v in pair])
-# name: (start, lower bound, upper bound); bounds are the plausible ranges (README)
+# name: (start, lower bound, upper bound); bounds are the plausible ranges (docs/calibration.md)
 SPACE = {
     "straight_scale": (0.8, 0.05, 3.0),  # times SHAPE.straights
     "radius_scale": (1.0, 250.0 / 260.0, 1000.0 / 600.0),  # radii within 250-1000 m

@@ -4,7 +4,7 @@ Routes: every `.geojson` in ../shared/data/routes and ../shared/data/routes_osm,
 parameters, exactly as a user runs the CLI (one process per route). The recheck reads only the
 plan JSON (`grid`, `solution`, `parameters`) and the paper; it imports nothing from
 taxi_planner, so it is independent of the code it checks. The efforts, the acceleration and
-the steering angle are held from node i to node i+1 (README, CLI contract):
+the steering angle are held from node i to node i+1 (docs/method.md, the plan JSON):
 
 - time: dt_i = 2 ds_i / (v_i + v_i+1), and v_i+1^2 - v_i^2 = 2 a_i ds_i (eq. 18);
 - motor temperature, eq. (13) d theta/dt = k_h T^2 - k_c (theta - theta_amb), solved exactly

@@ -1,6 +1,6 @@
 # taxi_planner parameters in ROS 2 params-file form (ros2 run taxi_planner planner --ros-args
 # --params-file config/taxi_planner.yaml). taxi-plan --config reads the same file.
-# Units and sources: README, "Parameters". These are the built-in defaults.
+# Units and sources: docs/parameters.md. These are the built-in defaults.
 taxi_planner:
   ros__parameters:
     aircraft:

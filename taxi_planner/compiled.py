@@ -1,4 +1,4 @@
-"""Optional compilation of scalar inner loops with numba (the `fast` extra, issue 9).
+"""Optional compilation of scalar inner loops with numba (the `fast` extra).
 
 `compiled(fn)` is numba's `njit(cache=True, error_model="numpy")(fn)` where numba is
 installed, else `fn` itself: the same Python runs either way (numba keeps it as `.py_func`,

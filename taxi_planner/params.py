@@ -53,7 +53,7 @@ class Aircraft:
                              "A320 main tyre 46x17R20 (model notes 8)", lo_open=True)
     rolling_coefficient: float = _p(0.01253, "1", 0.0, 0.1, "rolling friction coefficient mu_R",
                                     "within 0.008-0.02 (notes 8); Table II's fit uses 0.02 "
-                                    "(README, Calibration)")
+                                    "(docs/calibration.md)")
     friction_coefficient: float = _p(0.5, "1", 0.0, 2.0, "tyre friction coefficient mu at "
                                      "saturation", "paper, Sec. IV", lo_open=True)
     nose_cornering_stiffness: float = _p(1.49e5, "N/rad", 0.0, 1e8, "nose gear cornering "
@@ -139,7 +139,7 @@ class Planner:
     thermal_limit: str = _p("temperature", "", None, None, "temperature: both motors stay "
                             "within motor.temperature_max at every grid point by eq. (13) with "
                             "cooling; none: no temperature constraint (heat_limit still applies)",
-                            "issue 7", choices=THERMAL_LIMITS)
+                            "chosen: the motors' rating", choices=THERMAL_LIMITS)
     jerk_max: float | None = _p(1.0, "m/s^3", 0.0, 100.0, "longitudinal jerk bound |da/dt|; "
                                 "null for none", "chosen: within the 0.5-2 m/s^3 comfort range "
                                 "of rail and road vehicles (Hoberock 1977 survey; de Winkel et "
@@ -171,7 +171,7 @@ class Planner:
                                 "radius at 75 deg nose-wheel steering, about 4.2 m",
                                 lo_open=True)
     max_deviation: float = _p(5.0, "m", 0.0, 1e3, "largest distance of the smoothed path from "
-                              "the route polyline", "issue 4: stay on the taxiway", lo_open=True)
+                              "the route polyline", "chosen: stay on the taxiway", lo_open=True)
     cornering_model: str = _p("sideslip", "", None, None, "cornering model: sideslip "
                               "(prescribed, physically consistent beta) or the paper's "
                               "zero sideslip", "model notes 3-4", choices=CORNERING_MODELS)
@@ -181,7 +181,7 @@ class Planner:
     solver: str = _p("auto", "", None, None, "convex solver back end: clarabel (direct "
                      "scipy.sparse build, Clarabel), reach (the time-optimal paper model "
                      "only, by reachability), or auto (reach where it applies, else "
-                     "clarabel)", "issue 9",
+                     "clarabel)", "the fastest measured (docs/benchmarks.md)",
                      choices=SOLVERS)
 
 
@@ -204,11 +204,11 @@ class Solver:
 
     gap_tolerance_abs: float = _p(1e-6, "1", 0.0, 1.0, "absolute duality gap at which a solve "
                                   "is optimal, in units of the scaled objective (Clarabel "
-                                  "tol_gap_abs)", "issue 9: a 1e-6 gap (Clarabel's 1e-8 stalls "
+                                  "tol_gap_abs)", "chosen: a 1e-6 gap (Clarabel's 1e-8 stalls "
                                   "on round-off)", lo_open=True)
     gap_tolerance_rel: float = _p(1e-6, "1", 0.0, 1.0, "duality gap relative to the objective "
                                   "at which a solve is optimal (Clarabel tol_gap_rel)",
-                                  "issue 9: a 1e-6 gap", lo_open=True)
+                                  "chosen: a 1e-6 gap", lo_open=True)
     feasibility_tolerance: float = _p(1e-7, "1", 0.0, 1.0, "primal and dual residuals, relative "
                                       "to the problem data, at which a solve is optimal "
                                       "(Clarabel tol_feas)", "chosen: a tenth of the gap",

@@ -3,10 +3,13 @@ between the documents that resolve, and no issue-tracker references in the user 
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from pathlib import Path
 
 import pytest
+
+from taxi_planner.params import SECTIONS
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
@@ -90,3 +93,11 @@ def test_the_checks_catch_what_they_look_for(tmp_path):
     assert issue_references("see issue 9, Issue #10, issue7-merge and #14") == [
         "issue 9", "Issue #10", "issue7", "#14"]
     assert issue_references("C# code, &#39;, (#anchors), 10 issues, eq. (14), x#1") == []
+
+
+def test_every_parameter_is_in_the_parameter_reference():
+    """docs/parameters.md has a row for every core parameter, section.key as in the YAML."""
+    text = (ROOT / "docs" / "parameters.md").read_text(encoding="utf-8")
+    missing = [f"{section}.{f.name}" for section, cls in SECTIONS.items()
+               for f in dataclasses.fields(cls) if f"| `{section}.{f.name}` |" not in text]
+    assert missing == [], f"docs/parameters.md has no row for {missing}"

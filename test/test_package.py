@@ -126,8 +126,9 @@ def test_package_xml_declares_the_tests_ros_packages():
 def test_package_xml_declares_python_dependencies():
     runtime = declared("exec_depend")
     for key in ("python3-numpy", "python3-scipy", "python3-yaml", "python3-matplotlib",
-                "python3-cvxpy-pip", "python3-clarabel-pip"):
+                "python3-clarabel-pip"):
         assert key in runtime, key
+    assert "python3-cvxpy-pip" in declared("test_depend")  # the reference model's oracle
     assert "<build_type>ament_python</build_type>" in (ROOT / "package.xml").read_text()
 
 

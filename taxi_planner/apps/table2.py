@@ -2,7 +2,7 @@
 
 Table II pins the paper's cornering model (zero sideslip) and its power line (28). What the
 paper leaves open was fitted to all eight of its numbers at once (benchmarks/fit_table2.py;
-README, "Calibration (Table II)"): the reference route's straights, the rolling coefficient,
+docs/calibration.md): the reference route's straights, the rolling coefficient,
 the straights' speed limit of the paper's route and the heat budget E_h,max of HT and HC.
 The last three belong to this setup, not to the global defaults.
 """
@@ -16,9 +16,9 @@ from ..params import Params
 from ..plan import Plan, plan_route
 from ..route.load import RouteInput, load_route
 
-HEAT_LIMIT_HT = 1.258e10  # N^2 m^2 s per motor, eq. (29): fitted (README, "Calibration")
+HEAT_LIMIT_HT = 1.258e10  # N^2 m^2 s per motor, eq. (29): fitted (docs/calibration.md)
 SPEED_LIMIT_STRAIGHT = 10.29  # m/s (20 kt): the speed-limit vector of the paper's route
-ROLLING_COEFFICIENT = 0.02  # mu_R of the paper's aircraft and surface: fitted (README)
+ROLLING_COEFFICIENT = 0.02  # mu_R of the paper's aircraft and surface: fitted (docs/calibration.md)
 
 # name, epsilon, heat limit, the paper's (time s, fuel kg)
 SETUPS = (

@@ -1,7 +1,7 @@
 """How flyable a plan's signals are: reversals, rates of held signals (SI units).
 
 A reversal is a sign flip of a signal's step where both steps exceed 10 % of the signal's
-bound: the zig-zag that no controller, nose-gear actuator or tyre can follow (issue 7).
+bound: the zig-zag that no controller, nose-gear actuator or tyre can follow.
 """
 
 from __future__ import annotations

@@ -18,8 +18,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 from ..errors import InputError
 from ..route.load import RouteInput
 
-if TYPE_CHECKING:  # imported where used: plan brings cvxpy and sim brings scipy, which the
-    from ..plan import Plan  # route publisher does not need, and the mock only the latter
+if TYPE_CHECKING:  # imported where used: the route publisher needs neither the planner nor
+    from ..plan import Plan  # the simulator, and the mock only the latter
     from ..sim.tracking import Reference
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -102,7 +102,7 @@ def stamp_text(stamp: Time) -> str:
 
 
 def plan_to_setpoints(plan: Plan, period: float, frame_id: str, stamp) -> JointTrajectory:
-    """JointTrajectory at a fixed period, stamped `stamp` (publication); README table."""
+    """JointTrajectory at a fixed period, stamped `stamp` (publication; docs/ros.md)."""
     from ..plan import setpoint_arrays
 
     arr = setpoint_arrays(plan, period)

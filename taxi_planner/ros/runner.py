@@ -66,7 +66,7 @@ def run_node(factory, args=None) -> None:
         threading.Thread(target=_teardown, args=(rclpy, executor, node, done),
                          daemon=True).start()
         done.wait(TEARDOWN_BUDGET)
-    # skip the interpreter's finalisation (a collection over all of numpy, cvxpy and rclpy
+    # skip the interpreter's finalisation (a collection over all of numpy, scipy and rclpy
     # that took seconds on a busy machine)
     sys.stdout.flush()
     sys.stderr.flush()

@@ -4,7 +4,7 @@ Five straights and four turns of different radii, each turn a clothoid-arc-cloth
 curvature (and hence yaw rate) is continuous. Radii are at least 250 m so that the paper's
 zero-sideslip model can fly it (model notes 3). The straights were fitted, with the rolling
 coefficient, the 20 kt straight speed limit and the heat budget, to all eight numbers of
-Table II (benchmarks/fit_table2.py; README, "Calibration (Table II)").
+Table II (benchmarks/fit_table2.py; docs/calibration.md).
 """
 
 from __future__ import annotations

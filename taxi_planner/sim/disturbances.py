@@ -1,5 +1,5 @@
 """Disturbances of the mock aircraft: a hold ground control orders, a motor derating and a
-constant resistive force (issue 10). Plain numpy.
+constant resistive force. Plain numpy.
 
 A hold at route s = S stops the aircraft at S on its wheel brakes: it brakes along the
 stopping profile v = sqrt(2 a (S - s)) with a = HOLD_DECELERATION (a firm taxi stop; the

@@ -51,7 +51,7 @@ def options(solver: Solver) -> dict[str, float | int]:
 def settings(solver: Solver) -> clarabel.DefaultSettings:
     """Clarabel's settings: the solver section's (options), quiet, and without iterative
     refinement of the KKT solves, which costs about half of each iteration here and does not
-    change the optimum at the requested 1e-6 gap (measured: README, "Solver back ends")."""
+    change the optimum at the requested 1e-6 gap (measured: docs/benchmarks.md)."""
     out = clarabel.DefaultSettings()
     out.verbose = False
     out.iterative_refinement_enable = False

@@ -26,7 +26,7 @@ SMOOTHING = 1e-5  # weight of the total variation of a (s^2/m) in the scaled obj
 BETA_MAX = 0.8  # rad, physical bound on a free sideslip
 BETA_TRUST = 0.2  # rad, trust region of a free sideslip around its linearisation point
 REVERSAL_ROW_SHARE = REVERSAL_SHARE * (1 - 1e-3)  # of the bound, a little inside the count's
-LIMIT_WEIGHT = 100.0  # exact L1 penalty per unit of slack on the issue-7 limits (scaled)
+LIMIT_WEIGHT = 100.0  # exact L1 penalty per unit of slack on the flyability limits (scaled)
 DEADLINE_WEIGHT = 1e3  # the same per unit of deadline slack (of the deadline)
 
 
