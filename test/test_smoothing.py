@@ -8,6 +8,7 @@ from scipy.special import fresnel
 
 from taxi_planner.errors import InputError
 from taxi_planner.params import Params
+from taxi_planner.route.deviation import distance_to_polyline
 from taxi_planner.route.load import RouteInput
 from taxi_planner.route.prepare import corner_speed_limit, prepare_route
 from taxi_planner.route.smoothing import (
@@ -15,7 +16,6 @@ from taxi_planner.route.smoothing import (
     DEVIATION_MARGIN,
     UnitFillet,
     _largest_within,
-    distance_to_polyline,
     smooth_polyline,
 )
 

@@ -28,10 +28,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.spatial import cKDTree
 
 from ..errors import InputError
-from .geometry import check_reversals, clean_points, segment_distance, simplify_polyline
+from .deviation import PolylineDistance
+from .geometry import check_reversals, clean_points, simplify_polyline
 
 CLOTHOID_SHARE = 0.5  # share of each corner's turn taken by its two clothoids
 SAMPLE_STEP = 0.5  # m, spacing of the output samples
@@ -45,8 +45,6 @@ SIMPLIFY_SHARE = 0.1  # simplification tolerance, as a share of max_deviation
 SIMPLIFY_RETRY = (0.2, 0.4)  # coarser ones, tried where a corner does not fit
 MAX_SHRINK = 40  # rounds of shrinking corners whose measured deviation is over the bound
 SHRINK_MAX_FACTOR = 0.98  # each round shrinks an offending corner's radius at least this much
-SHORT_SEGMENT = 2.0  # m: distance_to_polyline indexes segments up to this long in a k-d tree
-BRUTE_FORCE_PAIRS = 4_000_000  # point-segment pairs computed at once
 
 
 @dataclass
@@ -136,59 +134,6 @@ class SmoothedRoute:
     deviation_at: tuple[float, float]  # (x, y) of the path point where it occurs
     breaks: np.ndarray  # m, s of every curvature kink (fillet, clothoid, arc ends), ends too
     distance: np.ndarray  # m, per sample: distance to the original polyline
-
-
-class PolylineDistance:
-    """Exact distance (m) from points to the nearest point of a polyline (vx, vy), as a
-    callable built once per polyline.
-
-    Long segments are checked by brute force (in chunks); short ones (dense samples) through
-    a k-d tree of their midpoints, within the radius that can hold the nearest one.
-    """
-
-    def __init__(self, vx: ArrayLike, vy: ArrayLike):
-        vx, vy = np.asarray(vx, dtype=float), np.asarray(vy, dtype=float)
-        if vx.size == 1:
-            vx, vy = np.repeat(vx, 2), np.repeat(vy, 2)
-        ax, ay, bx, by = vx[:-1], vy[:-1], vx[1:], vy[1:]
-        long = np.hypot(bx - ax, by - ay) > SHORT_SEGMENT
-        self.long = ax[long], ay[long], bx[long], by[long]
-        self.short = ax[~long], ay[~long], bx[~long], by[~long]
-        self.tree: cKDTree | None = None
-        if (~long).any():
-            ax, ay, bx, by = self.short
-            self.tree = cKDTree(np.column_stack([ax + bx, ay + by]) / 2)
-
-    def __call__(self, px: ArrayLike, py: ArrayLike) -> np.ndarray:
-        px, py = np.asarray(px, dtype=float).ravel(), np.asarray(py, dtype=float).ravel()
-        best = np.full(px.size, np.inf)
-        la, lb, lc, ld = self.long
-        if la.size:
-            chunk = max(BRUTE_FORCE_PAIRS // la.size, 1)
-            for i in range(0, px.size, chunk):
-                q = slice(i, i + chunk)
-                best[q] = segment_distance(px[q, None], py[q, None], la, lb, lc, ld).min(axis=1)
-        if self.tree is None:
-            return best
-        ax, ay, bx, by = self.short
-        pts = np.column_stack([px, py])
-        _, j = self.tree.query(pts)
-        # the nearest short segment has its midpoint within (upper bound) + half a length
-        upper = np.minimum(best, segment_distance(px, py, ax[j], ay[j], bx[j], by[j]))
-        found = self.tree.query_ball_point(pts, upper + SHORT_SEGMENT / 2 + 1e-9)
-        counts = np.fromiter((len(f) for f in found), dtype=int, count=px.size)
-        owner = np.repeat(np.arange(px.size), counts)
-        seg = np.concatenate([np.asarray(f, dtype=int) for f in found])
-        d = segment_distance(px[owner], py[owner], ax[seg], ay[seg], bx[seg], by[seg])
-        np.minimum.at(upper, owner, d)
-        return upper
-
-
-def distance_to_polyline(px: ArrayLike, py: ArrayLike, vx: ArrayLike,
-                         vy: ArrayLike) -> np.ndarray:
-    """Exact distance (m) from each point (px, py) to the nearest point of the polyline
-    (vx, vy), all in m."""
-    return PolylineDistance(vx, vy)(px, py)
 
 
 def _deviation_radius(corner: Corner, unit: UnitFillet, vx: np.ndarray, vy: np.ndarray,
