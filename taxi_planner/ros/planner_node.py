@@ -47,6 +47,7 @@ from ..plan.replan import (
     replan_reason,
     start_state,
 )
+from ..route.load import RouteInput
 from ..route.schedule import StartState
 from .convert import (
     LATCHED,
@@ -111,8 +112,8 @@ class PlannerNode(LifecycleNode):
         self._out: PlanOutputs | None = None  # the lifecycle publishers, configure to cleanup
         self._periodic: list[Timer] = []  # the timers (created cancelled), from configure
         self._route: Path | None = None  # the current route message
-        self._route_input = None  # its RouteInput, and the deadline per vertex (ROS ns, 0 none)
-        self._deadline_ns = np.zeros(0, dtype=np.int64)
+        self._route_input: RouteInput | None = None  # its vertices, each one's deadline (ns):
+        self._deadline_ns = np.zeros(0, dtype=np.int64)  # ROS time, 0 none
         self._start_ns = 0  # ROS time (ns) of the served plan's t = 0, its setpoints' stamp
         self._job: Job | None = None  # the solve in flight
         self._odom: tuple | None = None  # (stamp ns, x, y, speed), the latest odometry
@@ -376,8 +377,8 @@ class PlannerNode(LifecycleNode):
         a change of the route or the parameters, which replans even with replan_period 0."""
         if self.get_parameter("replan_period").value <= 0 and not forced:
             return False
-        measured, plan = self._measured(), self._plan
-        if measured is None or plan is None:
+        measured, plan, vertices = self._measured(), self._plan, self._route_input
+        if measured is None or plan is None or vertices is None:
             return False
         t, s, speed, stamp = measured
         end = float(plan.grid.s[-1])
@@ -391,7 +392,7 @@ class PlannerNode(LifecycleNode):
         arrive = deadlines_after(self._deadline_ns, stamp, drop_past=True)
         if self._late is not None:  # the deadline is lost: arrive as early as possible
             arrive, params = None, params.replace("planner", epsilon=1.0)
-        route = dataclasses.replace(self._route_input, arrive_by=arrive)
+        route = dataclasses.replace(vertices, arrive_by=arrive)
         self._solve.start(route, params, start=start, warm=plan)
         self._job = Job(start_ns=stamp, since=time.monotonic(), replan=Replan(
             reason=reason, served=plan, served_ns=self._start_ns, source=source,
