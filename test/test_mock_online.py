@@ -18,6 +18,9 @@ rclpy = pytest.importorskip("rclpy", reason="ROS 2 wheels (the [ros] extra) not 
 
 from conftest import ros_domain  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
+from lifecycle_msgs.msg import State  # noqa: E402
+from nav_msgs.msg import Path as NavPath  # noqa: E402
+from rclpy.lifecycle import LifecyclePublisher, TransitionCallbackReturn  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
@@ -28,6 +31,7 @@ from taxi_planner.errors import InputError  # noqa: E402
 from taxi_planner.params import Params  # noqa: E402
 from taxi_planner.plan import plan_route  # noqa: E402
 from taxi_planner.ros.convert import (  # noqa: E402
+    LATCHED,
     plan_status,
     plan_to_setpoints,
     plan_to_speed_profile,
@@ -35,6 +39,7 @@ from taxi_planner.ros.convert import (  # noqa: E402
     to_nanoseconds,
 )
 from taxi_planner.ros.mock_aircraft_node import MockAircraftNode  # noqa: E402
+from taxi_planner.ros.route_publisher_node import RoutePublisherNode  # noqa: E402
 from taxi_planner.route.schedule import StartState  # noqa: E402
 
 SLOT = 6
@@ -254,3 +259,110 @@ def test_route_message_carries_the_deadline_on_the_last_pose():
     for bad in (0.0, -3.0, math.inf, "soon"):
         with pytest.raises(InputError, match="arrive_by = .* must be a positive number"):
             check_arrive_by(bad)
+
+
+# lifecycle (as the planner's, test_planner_node::test_lifecycle_configure_activate_deactivate)
+def _counts(loop) -> dict[str, int]:
+    return {**{k: len(v) for k, v in loop.got.items()}, "clock": len(loop.clock)}
+
+
+def _quiet(loop, seconds=1.0) -> None:
+    """Nothing at all is published on the mock's topics for `seconds`."""
+    before = _counts(loop)
+    _spin_for(loop, seconds)
+    assert _counts(loop) == before
+
+
+def _serving(node, active: bool) -> None:
+    """The lifecycle publishers enabled, the tick running and the inputs subscribed exactly
+    while active."""
+    pubs = node._pub
+    assert len(pubs) == 7 and all(isinstance(p, LifecyclePublisher) for p in pubs.values())
+    assert all(p.is_activated == active for p in pubs.values())
+    assert node._timer is not None and node._timer.is_canceled() != active
+    assert (node._sub is not None) == active
+
+
+def test_mock_lifecycle(km_plan):
+    loop = _loop(mock_overrides=[Parameter("autostart", value=False),
+                                 Parameter("time_scale", value=5.0),
+                                 Parameter("derate_factor", value=0.0)])
+    try:
+        node = loop.mock
+        assert node._state_machine.current_state[0] == State.PRIMARY_STATE_UNCONFIGURED
+        assert node._pub == {} and node._timer is None and node._sub is None
+        assert node.trigger_configure() == TransitionCallbackReturn.FAILURE  # derate_factor
+        assert node._configure_error.startswith("derate_factor = 0 must be in (0, 1]")
+        assert node.set_parameters([Parameter("derate_factor", value=1.0)])[0].successful
+        assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
+        _serving(node, active=False)
+        header = Header(frame_id="map", stamp=loop.probe.get_clock().now().to_msg())
+        loop.publish("route", route_to_path(KM, "map", header.stamp))
+        _publish(loop, km_plan, header, node.sim_stamp())
+        _quiet(loop)  # configured: no clock, no run (the latched plan waits)
+        assert node.mock is None and node.sim_nanoseconds() == node._epoch_ns
+        assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS
+        _serving(node, active=True)
+        loop.spin_until(lambda: all(_counts(loop).values()), 30, "every topic")  # the plan
+        run = node.mock
+        assert run is not None and loop.values()["state"] == "driving"
+        assert node.trigger_deactivate() == TransitionCallbackReturn.SUCCESS
+        _serving(node, active=False)
+        _spin_for(loop, 0.2)  # what was in flight
+        stopped, t = node.sim_nanoseconds(), run.time
+        _quiet(loop)
+        assert node.sim_nanoseconds() == stopped and run.time == t  # the world stands still
+        assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS
+        _serving(node, active=True)
+        loop.spin_until(lambda: run.time > t + 1.0, 30, "the run to go on")
+        assert node.mock is run  # the same run, continued: the latched plan came again
+        assert to_nanoseconds(loop.clock[-1].clock) >= stopped  # never back
+        assert node.trigger_deactivate() == TransitionCallbackReturn.SUCCESS
+        assert node.trigger_cleanup() == TransitionCallbackReturn.SUCCESS
+        assert node._pub == {} and node._timer is None and node.mock is None
+    finally:
+        loop.close()
+
+
+def test_route_publisher_lifecycle():
+    loop = _loop()
+    try:
+        routes: list = []
+        loop.probe.create_subscription(NavPath, "route", routes.append, LATCHED)
+        bad = RoutePublisherNode("missing.csv", context=loop.ctx,
+                                 parameter_overrides=[Parameter("autostart", value=False)])
+        assert bad.trigger_configure() == TransitionCallbackReturn.FAILURE
+        assert bad._publisher is None and bad._configure_error.startswith("missing.csv")
+        bad.destroy_node()
+        with pytest.raises(InputError, match="^missing.csv"):  # autostart: at construction
+            RoutePublisherNode("missing.csv", context=loop.ctx)
+        node = RoutePublisherNode("reference", arrive_by=600.0, context=loop.ctx,
+                                  parameter_overrides=[Parameter("autostart", value=False)])
+        loop.nodes.append(node)
+        loop.ex.add_node(node)
+        assert node._publisher is None
+        _spin_for(loop, 1.0)
+        assert routes == []
+        assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
+        assert isinstance(node.publisher, LifecyclePublisher) and not node.publisher.is_activated
+        assert len(node.message.poses) == node.route.x.size
+        _spin_for(loop, 1.0)
+        assert routes == []  # configured: not published
+        assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS
+        assert node.publisher.is_activated
+        loop.spin_until(lambda: routes, 10, "the route")
+        assert routes[0].header == node.message.header and routes[0].poses == node.message.poses
+        assert node.trigger_deactivate() == TransitionCallbackReturn.SUCCESS
+        assert not node.publisher.is_activated
+        node.publisher.publish(node.message)  # dropped: inactive
+        _spin_for(loop, 1.0)
+        assert len(routes) == 1
+        assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS
+        loop.spin_until(lambda: len(routes) == 2, 10, "the route again")
+        assert node.trigger_deactivate() == TransitionCallbackReturn.SUCCESS
+        assert node.trigger_cleanup() == TransitionCallbackReturn.SUCCESS
+        assert node._publisher is None and node._message is None and node._route is None
+        with pytest.raises(AssertionError, match="from configure to cleanup"):
+            node.publisher  # noqa: B018
+    finally:
+        loop.close()

@@ -1,4 +1,4 @@
-"""`mock_aircraft` node: drives the published plan on the full nonlinear vehicle.
+"""`mock_aircraft` lifecycle node: drives the published plan on the full nonlinear vehicle.
 
 Follows the geometry the planner published (`speed_profile`: x, y and heading per grid pose)
 with the `setpoints` of the same plan (setpoints.header.stamp equals the stamp of the first
@@ -28,7 +28,13 @@ from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
-from rclpy.node import Node
+from rclpy.lifecycle import (
+    LifecycleNode,
+    LifecyclePublisher,
+    LifecycleState,
+    TransitionCallbackReturn,
+)
+from rclpy.timer import Timer
 from rosgraph_msgs.msg import Clock as ClockMessage
 from sensor_msgs.msg import Temperature
 from std_msgs.msg import ColorRGBA, Float64, Header
@@ -40,7 +46,15 @@ from ..sim.disturbances import Disturbances
 from ..sim.tracking import MockAircraft, path_from_poses
 from ..sim.vehicle import warm_up
 from .convert import LATCHED, pose_heading, setpoints_to_reference, stamp_text, to_nanoseconds
-from .parameters import NULL, declare_core_parameters, from_ros, read_params, validate_changes
+from .parameters import (
+    NULL,
+    NodeParameter,
+    declare_core_parameters,
+    declare_node_parameters,
+    from_ros,
+    read_params,
+    validate_changes,
+)
 from .runner import run_node
 
 SECTIONS = ("aircraft", "motor", "apu")  # the vehicle; the path comes from the planner
@@ -50,6 +64,7 @@ CONTINUE_DISTANCE = 10.0  # m: a plan starting this close to the aircraft contin
 MISMATCH_GRACE = 0.5  # s of wall time a plan may lag a new route before it is an ERROR
 STATUS_NAME = "mock_aircraft: tracking"
 PLANNING = ("planning", "replanning")  # plan_status states during which the world may wait
+AUTOSTART = NodeParameter(True, "configure and activate at start-up", read_only=True)
 STAMP_SKEW = 1.0  # s: a continued plan stamped further from sim time than this is logged
 DISTURBANCES = {  # parameter: (default, description)
     "hold_s": (NULL, "route s [m] (driven since the route's start) where ground control "
@@ -95,29 +110,32 @@ def disturbances_from(values: dict) -> Disturbances:
     return Disturbances(**{name: number(name) for name in DISTURBANCES})
 
 
-class MockAircraftNode(Node):
-    """The simulated aircraft and the world's clock (a plain node, not a lifecycle node).
+class MockAircraftNode(LifecycleNode):
+    """The simulated aircraft and the world's clock, as a managed (lifecycle) node.
 
-    Subscribes: `route` (nav_msgs/Path, only its header), `speed_profile` (nav_msgs/Path, the
-    geometry to follow), `setpoints` (trajectory_msgs/JointTrajectory: left and right torque
-    N m, nose gear force N) and `plan_status` (diagnostic_msgs/DiagnosticArray).
-    Publishes: `/clock` (rosgraph_msgs/Clock, the simulated time, every tick), and every
-    1 / `publish_rate_hz` simulated s `odom` (nav_msgs/Odometry, m and m/s),
-    `motor_temperature/left|right` (sensor_msgs/Temperature, degC), `fuel_used`
+    Subscribes (while active): `route` (nav_msgs/Path, only its header), `speed_profile`
+    (nav_msgs/Path, the geometry to follow), `setpoints` (trajectory_msgs/JointTrajectory:
+    left and right torque N m, nose gear force N) and `plan_status`
+    (diagnostic_msgs/DiagnosticArray).
+    Publishes (lifecycle publishers): `/clock` (rosgraph_msgs/Clock, the simulated time,
+    every tick), and every 1 / `publish_rate_hz` simulated s `odom` (nav_msgs/Odometry, m and
+    m/s), `motor_temperature/left|right` (sensor_msgs/Temperature, degC), `fuel_used`
     (std_msgs/Float64, kg), `tracking_status` (diagnostic_msgs/DiagnosticArray, latched) and
     `aircraft_marker` (visualization_msgs/Marker).
     Parameters: the vehicle's core parameters (`aircraft.*`, `motor.*`, `apu.*`),
     `time_scale` (simulated s per wall s), `rate_hz` (RK4 rate, Hz), `publish_rate_hz` (Hz),
-    `max_cross_track_error` m, `frame_id`, `publish_clock`, `pause_while_planning` and the
+    `max_cross_track_error` m, `frame_id`, `publish_clock`, `pause_while_planning`, the
     disturbances (`hold_s` m, `hold_duration` s, `derate_time` s, `derate_factor`,
-    `resistive_force` N).
+    `resistive_force` N) and `autostart` (configure and activate at start-up, read only).
 
-    Not a lifecycle node: it stands in for the aircraft and the world, which exist whether or
-    not a lifecycle manager configures anything. Simulated time has to run from start-up (a
-    planner on use_sim_time waits for /clock before it plans, and the planner configures and
-    activates itself with `autostart`, without a manager); as a managed node it would publish
-    no clock until something activated it, and neither the launch file nor taxi-demo runs a
-    lifecycle manager. Its only timer is the simulation tick, which must run while it exists.
+    configure checks the disturbances and creates the lifecycle publishers and the simulation
+    tick's timer (cancelled); activate subscribes, starts the tick and enables the publishers
+    (the base class); deactivate stops the tick, unsubscribes and disables them; cleanup and
+    shutdown destroy them (cleanup also forgets the plan and the run). Inactive, the node
+    publishes nothing and simulated time stands still (it resumes where it stopped, never
+    jumping back). With `autostart` (the default) the node configures and activates itself in
+    its constructor, so /clock runs from start-up without a lifecycle manager (a planner on
+    use_sim_time waits for it, and neither the launch file nor taxi-demo runs a manager).
     """
 
     def __init__(self, **kwargs):
@@ -140,20 +158,28 @@ class MockAircraftNode(Node):
         for name, (default, text) in DISTURBANCES.items():
             self.declare_parameter(name, default, ParameterDescriptor(description=text,
                                                                       dynamic_typing=True))
-        self.disturbances = disturbances_from(self._disturbance_values())  # InputError
+        declare_node_parameters(self, {"autostart": AUTOSTART})
+        self.disturbances = Disturbances()  # configure reads the parameters' own
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._on_parameters_set)
-        self.create_subscription(Path, "route", self._on_route, LATCHED)
-        self.create_subscription(Path, "speed_profile", self._on_profile, LATCHED)
-        self.create_subscription(JointTrajectory, "setpoints", self._on_setpoints, LATCHED)
-        self.create_subscription(DiagnosticArray, "plan_status", self._on_plan_status, LATCHED)
-        self.pub_odom = self.create_publisher(Odometry, "odom", 10)
-        self.pub_temp = {side: self.create_publisher(Temperature, f"motor_temperature/{side}", 10)
-                         for side in ("left", "right")}
-        self.pub_fuel = self.create_publisher(Float64, "fuel_used", 10)
-        self.pub_status = self.create_publisher(DiagnosticArray, "tracking_status", LATCHED)
-        self.pub_marker = self.create_publisher(Marker, "aircraft_marker", 10)
-        self.pub_clock = self.create_publisher(ClockMessage, "/clock", 10)
+        self._pub: dict[str, LifecyclePublisher] = {}  # from configure to cleanup
+        self._timer: Timer | None = None  # the tick (created cancelled), configure to cleanup
+        self._sub: list | None = None  # the subscriptions, while active
+        self._forget()
+        self._next_publish = 0.0
+        self._epoch_ns = time.time_ns()  # simulated time starts at the wall clock's
+        self._sim_s = 0.0  # simulated seconds since _epoch_ns
+        self._run_start_ns = self._epoch_ns
+        self._configure_error = ""
+        autostart = self.get_parameter("autostart").value
+        if autostart and self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+            raise InputError(self._configure_error)  # the caller reports it
+        warm_up()  # while a signal still exits at once (ros.runner), not on the first tick
+        if autostart:
+            self.trigger_activate()
+
+    def _forget(self) -> None:
+        """No route, plan or run (at construction and cleanup)."""
         self.route_header = None  # the current route's header, once one was seen
         self.profile: Path | None = None
         self.setpoints: JointTrajectory | None = None
@@ -163,13 +189,77 @@ class MockAircraftNode(Node):
         self._driven_stamp: int | None = None  # setpoints stamp (ns) of the plan being driven
         self._plan_state: tuple[str, str] | None = None  # plan_status (state, route_stamp)
         self._mismatch_since: float | None = None
-        self._next_publish = 0.0
-        self._epoch_ns = time.time_ns()  # simulated time starts at the wall clock's
-        self._sim_s = 0.0  # simulated seconds since _epoch_ns
-        self._run_start_ns = self._epoch_ns
-        warm_up()  # while a signal still exits at once (ros.runner), not on the first tick
+
+    # lifecycle ---------------------------------------------------------------------------
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Check the disturbances; create the publishers and the (cancelled) tick. Bad
+        parameters fail the transition quietly (autostart raises InputError)."""
+        try:
+            self.disturbances = disturbances_from(self._disturbance_values())
+        except InputError as exc:
+            self._configure_error = str(exc)
+            return TransitionCallbackReturn.FAILURE
+        publisher = self.create_lifecycle_publisher
+        self._pub = {"odom": publisher(Odometry, "odom", 10),
+                     **{side: publisher(Temperature, f"motor_temperature/{side}", 10)
+                        for side in ("left", "right")},
+                     "fuel": publisher(Float64, "fuel_used", 10),
+                     "status": publisher(DiagnosticArray, "tracking_status", LATCHED),
+                     "marker": publisher(Marker, "aircraft_marker", 10),
+                     "clock": publisher(ClockMessage, "/clock", 10)}
         # the steady clock: this node makes the simulated time, whatever use_sim_time says
-        self.create_timer(TICK, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._timer = self.create_timer(TICK, self._tick, autostart=False,
+                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
+        return super().on_configure(state)
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Subscribe and start the tick; the base class enables the publishers.
+
+        The subscriptions live only while active (not from configure): their callbacks
+        publish tracking_status and start runs, which an inactive node must not do. The
+        inputs are latched, so on re-activation the current plan arrives again and a run
+        of it that was under way continues."""
+        self._sub = [
+            self.create_subscription(Path, "route", self._on_route, LATCHED),
+            self.create_subscription(Path, "speed_profile", self._on_profile, LATCHED),
+            self.create_subscription(JointTrajectory, "setpoints", self._on_setpoints,
+                                     LATCHED),
+            self.create_subscription(DiagnosticArray, "plan_status", self._on_plan_status,
+                                     LATCHED)]
+        if self._timer is not None:
+            self._timer.reset()
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._stop()
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._release()
+        self._forget()
+        return super().on_cleanup(state)
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._stop()
+        self._release()
+        return super().on_shutdown(state)
+
+    def _stop(self) -> None:
+        """Stop the tick and unsubscribe: no callback runs until the next activate."""
+        if self._timer is not None:
+            self._timer.cancel()
+        for sub in self._sub or ():
+            self.destroy_subscription(sub)
+        self._sub = None
+
+    def _release(self) -> None:
+        """Destroy what configure made: the tick and the publishers."""
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+            self._timer = None
+        for pub in self._pub.values():
+            self.destroy_lifecycle_publisher(pub)
+        self._pub = {}
 
     # parameters --------------------------------------------------------------------------
     def _disturbance_values(self, changes=()) -> dict:
@@ -328,7 +418,7 @@ class MockAircraftNode(Node):
 
     def _publish_clock(self) -> None:
         if self.get_parameter("publish_clock").value:
-            self.pub_clock.publish(ClockMessage(clock=self.sim_stamp()))
+            self._pub["clock"].publish(ClockMessage(clock=self.sim_stamp()))
 
     def _publish(self, mock: MockAircraft) -> None:
         st, now = mock.state, self.sim_stamp()
@@ -340,10 +430,10 @@ class MockAircraftNode(Node):
         odom.pose.pose.orientation.w = math.cos(st.psi / 2)
         odom.twist.twist.linear.x, odom.twist.twist.linear.y = st.vx, st.vy
         odom.twist.twist.angular.z = st.r
-        self.pub_odom.publish(odom)
+        self._pub["odom"].publish(odom)
         for side, theta in (("left", st.theta_l), ("right", st.theta_r)):
-            self.pub_temp[side].publish(Temperature(header=odom.header, temperature=theta))
-        self.pub_fuel.publish(Float64(data=st.fuel))
+            self._pub[side].publish(Temperature(header=odom.header, temperature=theta))
+        self._pub["fuel"].publish(Float64(data=st.fuel))
         summary = mock.summary()
         limit = self.get_parameter("max_cross_track_error").value
         if self.diverged is None and abs(mock.cross_track) > limit:
@@ -373,7 +463,7 @@ class MockAircraftNode(Node):
         message = values["state"] if self.diverged is None else self.diverged
         self._publish_status(DiagnosticStatus.OK if self.diverged is None
                              else DiagnosticStatus.ERROR, message, values)
-        self.pub_marker.publish(self._marker(odom))
+        self._pub["marker"].publish(self._marker(odom))
 
     def _marker(self, odom: Odometry) -> Marker:
         m = Marker(header=odom.header, ns="mock_aircraft", id=0, type=Marker.ARROW,
@@ -392,7 +482,7 @@ class MockAircraftNode(Node):
                                   message=message,
                                   values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
         header = Header(stamp=self.sim_stamp(), frame_id=self.get_parameter("frame_id").value)
-        self.pub_status.publish(DiagnosticArray(header=header, status=[status]))
+        self._pub["status"].publish(DiagnosticArray(header=header, status=[status]))
 
 
 def main(args=None) -> None:
