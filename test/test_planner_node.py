@@ -30,6 +30,7 @@ from taxi_planner.ros.convert import (  # noqa: E402
     VOLATILE,
     route_to_path,
     to_nanoseconds,
+    valid_motor_temperature,
 )
 from taxi_planner.ros.planner_node import PlannerNode  # noqa: E402
 from taxi_planner.route.load import RouteInput, load_route  # noqa: E402
@@ -438,3 +439,12 @@ def test_a_replan_is_stamped_at_the_odometrys_time(ros):
     assert values(replanned)["setpoints_stamp"] == (
         f"{stamp_ns // 10**9}.{stamp_ns % 10**9:09d}") != start
     assert heard_ns - stamp_ns > 400_000_000  # publication came later than the stamp
+
+
+@pytest.mark.parametrize("value, kept", [(60.0, True), (-20.0, True), (float("nan"), False),
+                                         (float("inf"), False), (1e4, False), (-300.0, False)])
+def test_only_real_motor_temperatures_seed_a_replan(value, kept):
+    """A measured temperature the motor model cannot start from (NaN, inf, outside
+    motor.initial_temperature's range) is ignored, not handed to a replan that would refuse
+    it and stop the node."""
+    assert valid_motor_temperature(value) is kept

@@ -16,6 +16,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
 from ..errors import InputError
+from ..params import check_value
 from ..route.load import RouteInput
 
 if TYPE_CHECKING:  # imported where used: the route publisher needs neither the planner nor
@@ -238,3 +239,13 @@ def deadlines_after(due_ns: np.ndarray, start_ns: int, drop_past: bool) -> np.nd
     if drop_past:
         rel[rel <= 0] = np.nan
     return rel
+
+
+def valid_motor_temperature(value: float) -> bool:
+    """A measured motor temperature (degC) that a replan can start from: one that
+    motor.initial_temperature accepts (finite, within its range); others are ignored."""
+    try:
+        check_value("motor", "initial_temperature", float(value))
+    except InputError:
+        return False
+    return True

@@ -47,8 +47,8 @@ from ..sim.tracking import MockAircraft, path_from_poses
 from ..sim.vehicle import warm_up
 from .convert import LATCHED, pose_heading, setpoints_to_reference, stamp_text, to_nanoseconds
 from .parameters import (
+    AUTOSTART,
     NULL,
-    NodeParameter,
     declare_core_parameters,
     declare_node_parameters,
     from_ros,
@@ -64,7 +64,6 @@ CONTINUE_DISTANCE = 10.0  # m: a plan starting this close to the aircraft contin
 MISMATCH_GRACE = 0.5  # s of wall time a plan may lag a new route before it is an ERROR
 STATUS_NAME = "mock_aircraft: tracking"
 PLANNING = ("planning", "replanning")  # plan_status states during which the world may wait
-AUTOSTART = NodeParameter(True, "configure and activate at start-up", read_only=True)
 STAMP_SKEW = 1.0  # s: a continued plan stamped further from sim time than this is logged
 DISTURBANCES = {  # parameter: (default, description)
     "hold_s": (NULL, "route s [m] (driven since the route's start) where ground control "

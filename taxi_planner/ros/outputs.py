@@ -89,6 +89,12 @@ class PlanOutputs:
             pub.publish(DiagnosticArray(
                 header=Header(stamp=self._node.get_clock().now().to_msg()), status=msg.status))
 
+    def error(self, what: str, text: str) -> None:
+        """An ERROR about `what` (not a plan status) on /diagnostics."""
+        self.diagnostics(DiagnosticArray(status=[DiagnosticStatus(
+            name=f"{NODE_NAME}: {what}", hardware_id=NODE_NAME, level=DiagnosticStatus.ERROR,
+            message=text)]))
+
     def repeat_diagnostics(self) -> None:
         """The latest status again on /diagnostics, or "waiting for a route"."""
         if self.status is not None:

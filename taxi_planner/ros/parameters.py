@@ -116,6 +116,8 @@ def declare_node_parameters(node: Node, table: dict[str, NodeParameter]) -> None
             read_only=spec.read_only))
 
 
+# every node's: configure and activate at start-up (no lifecycle manager needed)
+AUTOSTART = NodeParameter(True, "configure and activate at start-up", read_only=True)
 # the planner node's own parameters (besides the core's)
 PLANNER_PARAMETERS = {
     "output_period": NodeParameter(0.5, "setpoint time step [s]", (0.01, 10.0)),
@@ -124,7 +126,7 @@ PLANNER_PARAMETERS = {
         "transient_local", "route subscription durability: transient_local (latched routes; "
         "volatile publishers do not match) or volatile (any publisher, no late join)",
         read_only=True),
-    "autostart": NodeParameter(True, "configure and activate at start-up", read_only=True),
+    "autostart": AUTOSTART,
     "start_s": NodeParameter(0.0, "plan each route from this arc length [m] (at "
                              "planner.start_speed)", (0.0, 1e6)),
     "replan_period": NodeParameter(1.0, "how often the odometry is checked against the plan "

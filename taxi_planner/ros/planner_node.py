@@ -27,7 +27,7 @@ from collections.abc import Callable
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticStatus
 from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
@@ -57,6 +57,7 @@ from .convert import (
     plan_values,
     stamp_text,
     to_nanoseconds,
+    valid_motor_temperature,
 )
 from .outputs import PlanOutputs
 from .parameters import (
@@ -75,7 +76,6 @@ DIAGNOSTICS_PERIOD = 1.0  # s: /diagnostics repeats the latest status this often
 DURABILITY = {"transient_local": LATCHED, "volatile": VOLATILE}
 NODE_DEFAULTS = {"planner.end_speed": 0.0}  # setpoints end at rest, as trajectory consumers expect
 OUTPUT_ONLY = ("output_period",)  # changing these re-publishes the plan without a solve
-REPLANNING = ("replan_period", "replan_time_tolerance", "replan_distance_tolerance")
 # s: odometry stamped farther from the node's clock (stale, or a simulator on a clock of its
 # own) neither triggers nor seeds a replan
 ODOM_FRESH = 2.0
@@ -210,7 +210,7 @@ class PlannerNode(LifecycleNode):
             self.destroy_subscription(sub)
         self._sub = None
         if self._solver is not None:
-            self._solve.cancel()
+            self._solver.cancel()
         self._route, self._plan, self._params, self._job = None, None, None, None
         self._odom, self._clock_wait = None, False
 
@@ -262,16 +262,13 @@ class PlannerNode(LifecycleNode):
         text = (f"a route publisher has incompatible QoS (policy id {info.last_policy_kind}); "
                 f"publish it reliable and transient-local, or set route_durability:=volatile")
         self.get_logger().error(text)
-        self._outputs.diagnostics(DiagnosticArray(
-            header=Header(stamp=self.get_clock().now().to_msg()),
-            status=[DiagnosticStatus(name=f"{NODE_NAME}: route subscription",
-                                     hardware_id=NODE_NAME, level=DiagnosticStatus.ERROR,
-                                     message=text)]))
+        self._outputs.error("route subscription", text)
 
     def _on_route(self, msg: Path) -> None:
         if self._solve.busy and self._job is not None and self._job.replan is None:
-            self._outputs.publish_status(self._current.header, "superseded",
-                                 f"superseded by the route stamped {stamp_text(msg.header.stamp)}")
+            self._outputs.publish_status(
+                self._current.header, "superseded",
+                f"superseded by the route stamped {stamp_text(msg.header.stamp)}")
         if self._same_vertices(msg):  # new deadlines for the route being driven
             self._route = msg
             self._route_input, self._deadline_ns = path_to_route(
@@ -296,7 +293,8 @@ class PlannerNode(LifecycleNode):
     def _temperature_of(self, side: str) -> Callable[[Temperature], None]:
         """The callback that keeps the measured temperature (degC) of one side's motor."""
         def keep(msg: Temperature) -> None:
-            self._temperature[side] = msg.temperature
+            if valid_motor_temperature(msg.temperature):  # a replan starts from it
+                self._temperature[side] = msg.temperature
         return keep
 
     def _on_odom(self, msg: Odometry) -> None:
@@ -445,8 +443,8 @@ class PlannerNode(LifecycleNode):
             if self._replan_now(replan.reason, forced=replan.forced):
                 return
         if replan is not None:  # the served plan stays: the aircraft drives it
-            self._outputs.publish_status(header, outcome.error, f"replan failed, the plan stays: "
-                                 f"{outcome.message}", DiagnosticStatus.ERROR)
+            self._outputs.publish_status(header, outcome.error, "replan failed, the plan "
+                                         f"stays: {outcome.message}", DiagnosticStatus.ERROR)
         else:
             self._outputs.publish_status(header, outcome.error, outcome.message,
                                          DiagnosticStatus.ERROR)

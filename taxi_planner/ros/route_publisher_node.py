@@ -23,10 +23,8 @@ from std_msgs.msg import Header
 from ..errors import InputError
 from ..route.load import RouteInput, load_route
 from .convert import LATCHED, add_seconds, route_to_path
-from .parameters import NULL, NodeParameter, declare_node_parameters, from_ros
+from .parameters import AUTOSTART, NULL, declare_node_parameters, from_ros
 from .runner import run_node
-
-AUTOSTART = NodeParameter(True, "configure and activate at start-up", read_only=True)
 
 
 def route_message(route: RouteInput, frame_id: str, stamp: Time,

@@ -13,7 +13,7 @@ import scipy.sparse as sp
 
 def midpoints(s: np.ndarray) -> np.ndarray:
     """The mean of each interval's end values: the midpoints of a grid s, or the midpoint
-    values of a function linear over each interval (numpy arrays or cvxpy expressions)."""
+    values of a function linear over each interval (numpy arrays)."""
     return 0.5 * (s[:-1] + s[1:])
 
 

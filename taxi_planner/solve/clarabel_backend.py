@@ -63,7 +63,7 @@ def settings(solver: Solver) -> clarabel.DefaultSettings:
 class _Reuse:
     """The last Clarabel solver of one grid's sequential loop, with its problem's pattern.
 
-    The loop (plan.solve_sequential) poses the same sparsity pattern again and again once
+    The loop (plan.sequential.solve_sequential) poses the same sparsity pattern again and again once
     no new limit rows appear. Clarabel's setup (equilibration, the KKT matrix's ordering and
     symbolic factorisation) is then spent again for nothing; its data update keeps them and
     takes the new values (about a quarter of the setup's time). Only solves of the same grid
