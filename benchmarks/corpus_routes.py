@@ -50,7 +50,7 @@ def run_one(spec: str, params: Params, prepare_only: bool) -> dict:
         prepared = prepare_route(route, params.planner)
         sm = prepared.smoothed
         rec.update(length_m=float(prepared.grid.s[-1]), points=int(prepared.grid.n_points),
-                   min_radius_m=min((c[3] for c in sm.corners), default=None) if sm else None,
+                   min_radius_m=min((c.radius for c in sm.corners), default=None) if sm else None,
                    max_deviation_m=sm.max_deviation if sm else None,
                    pushback_m=sum(prepared.pushback_left_out_m.values()))
         if not prepare_only:

@@ -290,7 +290,7 @@ def test_plan_route_times_the_preparation_and_reports_the_fillets(monkeypatch):
     assert s["start"] == {"s_m": 20.0, "speed_mps": 2.0, "acceleration_mps2": 0.1}
     smoothed = prepared[0].smoothed
     assert s["smoothing_max_deviation_m"] == smoothed.max_deviation > 0.0
-    radius = min(c[3] for c in smoothed.corners)
+    radius = min(c.radius for c in smoothed.corners)
     assert s["min_fillet_radius_m"] == radius >= PAPER.planner.min_turn_radius
     assert plan.grid.curvature.max() == pytest.approx(1 / radius, rel=1e-6)
 

@@ -3,6 +3,8 @@ and stops (ros.convert.path_to_route), without DDS."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from builtin_interfaces.msg import Time
@@ -13,16 +15,21 @@ from taxi_planner.errors import InputError
 from taxi_planner.params import Params
 from taxi_planner.plan import plan_route
 from taxi_planner.plan.replan import (
+    END_MARGIN,
     Tolerances,
     along_track,
+    last_deadline,
     planned_s,
     planned_speed,
     planned_time,
+    replan_params,
     replan_reason,
+    replans_here,
     start_state,
 )
 from taxi_planner.ros.convert import path_to_route
 from taxi_planner.route.load import RouteInput
+from taxi_planner.route.schedule import StartState
 
 X = np.array([0.0, 400.0, 400.0, 700.0])
 Y = np.array([0.0, 0.0, 300.0, 300.0])
@@ -167,3 +174,26 @@ def test_no_replan_while_standing_where_the_plan_starts_from_rest():
     assert replan_reason(rest, 30.0, 200.0, tol, speed=0.0) is None
     assert "behind" in replan_reason(rest, 30.0, 200.0, tol)  # without the speed: judged
     assert "behind" in replan_reason(rest, 30.0, 200.0, tol, speed=0.2)  # it moves
+
+
+def test_where_a_replan_continues_the_plan(plan):
+    """Not within END_MARGIN of the end, and not still standing at a first plan's start
+    (there a plan from the start serves); a replanned plan (its own start) replans there."""
+    end = float(plan.grid.s[-1])
+    assert replans_here(plan, 300.0, 5.0)
+    assert not replans_here(plan, end - END_MARGIN / 2, 1.0)
+    assert not replans_here(plan, 0.2, 0.05)
+    assert replans_here(plan, 0.2, 0.5)  # already moving
+    rest = dataclasses.replace(plan, start=StartState(s=0.0, speed=0.0))
+    assert replans_here(rest, 0.2, 0.05)
+
+
+def test_last_deadline_and_replan_params():
+    assert last_deadline(None) is None
+    assert last_deadline(np.array([np.nan, np.nan])) is None
+    assert last_deadline(np.array([10.0, np.nan, 42.0, np.nan])) == 42.0
+    base = Params()
+    hot = replan_params(base, {"left": 80.0, "right": 95.0}, deadline_lost=False)
+    assert hot.motor.initial_temperature == 95.0 and hot.planner.epsilon == base.planner.epsilon
+    lost = replan_params(base, {}, deadline_lost=True)
+    assert lost.planner.epsilon == 1.0 and lost.motor == base.motor

@@ -94,9 +94,9 @@ def test_same_geometry_same_path_whatever_the_sampling(vertices_plan, step, nois
     route = RouteInput(*sampled(SQUARE_S, step, noise), f"every {step} m")
     prep = prepare_route(route, params.planner)
     ref = prepare_route(RouteInput(*sampled(SQUARE_S, None), "vertices"), params.planner)
-    radii = [c[3] for c in prep.smoothed.corners]
+    radii = [c.radius for c in prep.smoothed.corners]
     assert len(radii) == 2
-    assert radii == pytest.approx([c[3] for c in ref.smoothed.corners], rel=0.01)
+    assert radii == pytest.approx([c.radius for c in ref.smoothed.corners], rel=0.01)
     assert min(radii) > 10.0  # a 90 degree corner within 5 m: about 15.7 m
     assert prep.smoothed.max_deviation <= params.planner.max_deviation
     plan = plan_route(route, params)
@@ -415,7 +415,8 @@ def test_property_taxiway_polylines_prepare_within_the_bound(pts):
         return
     sm = prepared.smoothed
     assert brute_distance(sm.x, sm.y, x, y).max() <= planner.max_deviation
-    assert min((c[3] for c in sm.corners), default=np.inf) >= planner.min_turn_radius * (1 - 1e-9)
+    smallest = min((c.radius for c in sm.corners), default=np.inf)
+    assert smallest >= planner.min_turn_radius * (1 - 1e-9)
     assert_grid_resolves_curvature(prepared, planner)
 
 
@@ -434,5 +435,5 @@ def test_every_real_route_prepares_within_the_bound(name):
     sm = prepared.smoothed
     dist = brute_distance(sm.x, sm.y, route.x, route.y)
     assert dist.max() <= planner.max_deviation
-    assert min(c[3] for c in sm.corners) >= planner.min_turn_radius
+    assert min(c.radius for c in sm.corners) >= planner.min_turn_radius
     assert_grid_resolves_curvature(prepared, planner)

@@ -58,7 +58,7 @@ def test_single_90_degree_corner():
 def test_short_legs_set_the_radius():
     out = smooth_polyline([0, 30, 30, 60], [0, 0, 30, 30], min_radius=1.0, max_deviation=50)
     tangent, _ = fresnel_fillet(np.pi / 2)
-    radii = [c[3] for c in out.corners]
+    radii = [c.radius for c in out.corners]
     assert radii == pytest.approx([30 / (2 * tangent)] * 2, rel=1e-3)  # the middle leg shared
 
 

@@ -14,12 +14,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..params import Params
 from ..route.schedule import StartState
 from .record import Plan
 
 MOVING = 0.5  # m/s: below this the start acceleration is left free (from rest, or nearly)
 STANDING = 0.05  # m/s: slower is standing still
 TRACKING = 0.5  # m/s: a speed error within this is tracking: a replan continues the plan
+END_MARGIN = 2.0  # m before the route's end: no replan that close
+NOT_STARTED = (0.5, 0.1)  # m from a first plan's start and m/s: the aircraft has not set off
 
 
 @dataclass(frozen=True)
@@ -127,3 +130,28 @@ def planned_speed(plan: Plan, t: float) -> float:
     """The plan's speed in m/s at t s after its start (0 through a stop's dwell)."""
     k, tau = _interval_at(plan, t)
     return float(max(plan.v[k] + plan.a[k] * tau, 0.0))
+
+
+def replans_here(plan: Plan, s: float, speed: float) -> bool:
+    """Whether a replan from s (m, measured on the route) at speed (m/s) continues the plan:
+    not within END_MARGIN of its end (arrived), and not still standing at the start of a
+    first plan (one from the route's beginning), which a plan from the start serves."""
+    near, slow = NOT_STARTED
+    not_started = plan.start is None and s <= plan.grid.s[0] + near and speed < slow
+    return s < float(plan.grid.s[-1]) - END_MARGIN and not not_started
+
+
+def last_deadline(arrive: np.ndarray | None) -> float | None:
+    """The last deadline (s) of per-vertex deadlines (nan: none), or None without any."""
+    if arrive is None or np.all(np.isnan(arrive)):
+        return None
+    return float(arrive[np.flatnonzero(np.isfinite(arrive))[-1]])
+
+
+def replan_params(params: Params, temperatures: dict[str, float], deadline_lost: bool) -> Params:
+    """The parameters of a replan: the motors as measured (degC per side; the hotter for
+    both, conservatively), and time-optimal (epsilon 1) once the deadline is lost, to arrive
+    as early as possible."""
+    if temperatures:
+        params = params.replace("motor", initial_temperature=max(temperatures.values()))
+    return params.replace("planner", epsilon=1.0) if deadline_lost else params

@@ -169,6 +169,6 @@ def plan_route(route: RouteInput, params: Params, start: StartState | None = Non
     plan.summary["pushback_left_out_m"] = prepared.pushback_left_out_m
     if prepared.smoothed is not None:
         plan.summary["smoothing_max_deviation_m"] = prepared.smoothed.max_deviation
-        plan.summary["min_fillet_radius_m"] = min((c[3] for c in prepared.smoothed.corners),
+        plan.summary["min_fillet_radius_m"] = min((c.radius for c in prepared.smoothed.corners),
                                                   default=None)
     return plan

@@ -43,8 +43,11 @@ from ..plan import Plan  # the core, imported before the node spins: no callback
 from ..plan.replan import (
     Tolerances,
     along_track,
+    last_deadline,
     planned_speed,
+    replan_params,
     replan_reason,
+    replans_here,
     start_state,
 )
 from ..route.load import RouteInput
@@ -79,7 +82,6 @@ OUTPUT_ONLY = ("output_period",)  # changing these re-publishes the plan without
 # s: odometry stamped farther from the node's clock (stale, or a simulator on a clock of its
 # own) neither triggers nor seeds a replan
 ODOM_FRESH = 2.0
-END_MARGIN = 2.0  # m before the route's end: no replan that close
 ROUTE_INPUT = ("frame_id", "start_s")  # changing these re-reads the route
 
 class PlannerNode(LifecycleNode):
@@ -363,9 +365,7 @@ class PlannerNode(LifecycleNode):
                          self.get_parameter("replan_distance_tolerance").value)
         arrive = None if self._late else deadlines_after(self._deadline_ns, self._start_ns,
                                                          drop_past=True)
-        last = None if arrive is None or np.all(np.isnan(arrive)) else float(
-            arrive[np.flatnonzero(np.isfinite(arrive))[-1]])
-        reason = replan_reason(self._plan, t, s, tol, last, speed)
+        reason = replan_reason(self._plan, t, s, tol, last_deadline(arrive), speed)
         if reason is not None:
             self._replan_now(reason)
 
@@ -379,17 +379,13 @@ class PlannerNode(LifecycleNode):
         if measured is None or plan is None or vertices is None:
             return False
         t, s, speed, stamp = measured
-        end = float(plan.grid.s[-1])
-        if s >= end - END_MARGIN or (s <= plan.grid.s[0] + 0.5 and speed < 0.1
-                                     and plan.start is None):
+        if not replans_here(plan, s, speed):
             return False  # arrived, or not yet moving on its first plan: plan from the start
-        params = self._params = self.params()
-        if self._temperature:  # the motors as they are, the hotter side for both
-            params = params.replace("motor", initial_temperature=max(self._temperature.values()))
+        self._params = self.params()
+        params = replan_params(self._params, self._temperature, self._late is not None)
         start, source = start_state(plan, t, s, speed)
-        arrive = deadlines_after(self._deadline_ns, stamp, drop_past=True)
-        if self._late is not None:  # the deadline is lost: arrive as early as possible
-            arrive, params = None, params.replace("planner", epsilon=1.0)
+        arrive = None if self._late is not None else deadlines_after(
+            self._deadline_ns, stamp, drop_past=True)
         route = dataclasses.replace(vertices, arrive_by=arrive)
         self._solve.start(route, params, start=start, warm=plan)
         self._job = Job(start_ns=stamp, since=time.monotonic(), replan=Replan(

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -120,6 +121,16 @@ class UnitFillet:
                 self.kappa[idx] / radius, np.arctan2(s, c) + self.psi[idx])
 
 
+class CornerFit(NamedTuple):
+    """One corner's fillet: the first and last input pose index it spans, its turn (deg) and
+    its radius R (m)."""
+
+    first: int
+    last: int
+    turn_deg: float
+    radius: float
+
+
 @dataclass(frozen=True)
 class SmoothedRoute:
     s: np.ndarray  # m, arc length of the samples (about SAMPLE_STEP apart, and at the breaks)
@@ -127,8 +138,7 @@ class SmoothedRoute:
     y: np.ndarray
     heading: np.ndarray  # rad, exact
     curvature: np.ndarray  # 1/m, exact (piecewise linear in s)
-    # (first, last input pose index, turn deg, R m) per corner
-    corners: list[tuple[int, int, float, float]]
+    corners: list[CornerFit]  # per corner
     spans: list[tuple[float, float, float]]  # (s start, s end in m, turn in rad) per fillet
     max_deviation: float  # m, largest distance from the path to the original polyline
     deviation_at: tuple[float, float]  # (x, y) of the path point where it occurs
@@ -459,7 +469,10 @@ def _assemble(pts: np.ndarray, corners: list[Corner], radii: np.ndarray,
     k = np.interp(u, knot_s, knot_k)
     dist = distance(x, y)
     i = int(np.argmax(dist))
-    info = [(int(poses[c.first]), int(poses[c.last]), float(np.rad2deg(c.turn)), float(r))
+    info = [CornerFit(int(poses[c.first]), int(poses[c.last]), float(np.rad2deg(c.turn)),
+                      float(r))
             for c, r in zip(corners, radii)]
-    return SmoothedRoute(u, x, y, h, k, info, spans, float(dist[i]), (float(x[i]), float(y[i])),
-                         breaks, dist)
+    return SmoothedRoute(s=u, x=x, y=y, heading=h, curvature=k, corners=info, spans=spans,
+                         max_deviation=float(dist[i]),
+                         deviation_at=(float(x[i]), float(y[i])), breaks=breaks,
+                         distance=dist)
